@@ -47,6 +47,8 @@ def test_every_benchmark_smoke_runs_and_gives_rows(tmp_path):
             assert row["name"] and row["target"] > 0, (name, row)
             assert row["name"] in done.stdout      # the one table lists every row
     assert "every ratio" in done.stdout and "load average" in done.stdout
+    # the notebooks' kernels draw inline, as a student's do, although ENV sets Agg
+    assert "tiny.ipynb: " in done.stdout and " rendering 1 figure and " in done.stdout
 
 
 FAKE_MISS = """import common
