@@ -24,12 +24,17 @@ the ratio rows; measured in this run:
 3. the median time of one tuner update (simulate, metrics, line update, no browser), with
    the continuous PID and with the "digital 1 kHz" switch on (digital loop plus the
    continuous one kept for comparison);
+   and the slowest tuner simulation over 16 corners of its sliders (square and sine,
+   0.4 and 10 Hz, kd 0 and 2, tf 6 ms and 0.1 ms): a sine's staircase feeds the
+   derivative a ripple that crosses the limit inside nearly every sample step, and
+   each switching instant located costs about half a millisecond;
 4. with saturation never reached, the distance to control's linear closed loop.
 
 Targets, as ratio rows (<= target): (1) CPU time / 10 ms <= 1, / control's <= 0.01
 (>= 100x faster), / the numpy loop's <= 1 (issue 17); (2) error / 1e-9 rad <= 1 (issue 17;
 issue 5 asked 1e-3); (3) update / 30 ms <= 1, both switch positions (issue 16 asks the
-digital loop <= 3x the continuous one, which brings it in budget); (4) error / 1e-12 rad
+digital loop <= 3x the continuous one, which brings it in budget), and at the slowest
+corner (issue 16: a student never waits on the workbook); (4) error / 1e-12 rad
 <= 1 (issue 17; issue 5 asked 1e-6). The absolute times and tolerances are budgets the
 issues set; the rows divide by them. ``--smoke``: 0.5 s of simulated time, one round.
 """
@@ -38,6 +43,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import itertools
 import statistics
 import time
 
@@ -53,7 +59,7 @@ matplotlib.use("Agg")
 import motorlib as ml  # noqa: E402
 from motorlib import simulator  # noqa: E402
 from motorlib.statespace import one_blas_thread  # noqa: E402
-from motorlib.widgets import PIDTuner  # noqa: E402
+from motorlib.widgets import PID_TUNER_DEFAULTS, PIDTuner, pid_tuner_update  # noqa: E402
 
 K2, TAU2, CTRL = common.K2, common.TAU2, common.LAB_PID
 
@@ -178,6 +184,28 @@ def tuner_update_time(plant: control.LTI, t: np.ndarray, digital: bool, repeats:
     return common.median_cpu(lambda: tuner.update(kp=float(next(values))), repeats)
 
 
+def tuner_corners(plant: control.LTI, smoke: bool) -> list[tuple[float, dict, int]]:
+    """CPU time of the tuner's simulation (``pid_tuner_update``) at corners of its sliders.
+
+    Square and sine references at the lowest and highest frequency the slider offers
+    near the lab's (0.4 and 10 Hz), no and the largest derivative gain, the default and
+    the shortest filter time; kp = 10, ki = 0.2, 1 rad, +/-15 V, clamp. Each with the
+    number of switching instants the continuous loop located inside sample steps.
+    """
+    t = ml.time_vector(0.5 if smoke else 5.0, 1e-3)
+    grid = list(itertools.product(("square", "sine"), (0.4, 10.0), (0.0, 2.0), (0.006, 1e-4)))
+    out = []
+    for reference, frequency, kd, tf in grid[-2:] if smoke else grid:
+        settings = {**PID_TUNER_DEFAULTS, "kp": 10.0, "ki": 0.2, "kd": kd, "tf": tf,
+                    "reference": reference, "frequency": frequency}
+        start = time.process_time()
+        with one_blas_thread():
+            result = pid_tuner_update(plant, t, **settings)["result"]
+        shown = {k: settings[k] for k in ("reference", "frequency", "kd", "tf")}
+        out.append((time.process_time() - start, shown, result.n_switches))
+    return out
+
+
 def ratios(smoke: bool) -> list[common.Ratio]:
     rows, out = [], []
 
@@ -266,6 +294,16 @@ def ratios(smoke: bool) -> list[common.Ratio]:
             "", "<= 30 ms")
         ratio(f"one PIDTuner update{what}: CPU / 30 ms budget", upd / TUNER_BUDGET_S, 1.0,
               f"{upd * 1e3:.2f} ms")
+
+    # 3b. the slowest update over corners of the tuner's sliders
+    corners = tuner_corners(P2, smoke)
+    slowest = max(corners, key=lambda c: c[0])
+    print(f"tuner updates at {len(corners)} slider corners: median "
+          f"{statistics.median(c[0] for c in corners) * 1e3:.1f} ms; slowest:")
+    for seconds, settings, switches in sorted(corners, key=lambda c: -c[0])[:3]:
+        print(f"  {seconds * 1e3:7.1f} ms, {switches} switching instants located: {settings}")
+    ratio(f"slowest PIDTuner update of {len(corners)} slider corners: CPU / 30 ms budget",
+          slowest[0] / TUNER_BUDGET_S, 1.0, f"{slowest[0] * 1e3:.0f} ms")
 
     # 4. unsaturated: the linear closed loop of control
     small = 0.05 * r
