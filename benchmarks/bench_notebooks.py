@@ -63,9 +63,12 @@ _kids = resource.getrusage(resource.RUSAGE_CHILDREN)
 _python = {t.native_id for t in threading.enumerate()}
 _native = 0.0
 for _tid in os.listdir("/proc/self/task") if os.path.isdir("/proc/self/task") else []:
-    if int(_tid) not in _python:
+    try:                                  # a thread may end while this loop reads
         with open(f"/proc/self/task/{_tid}/stat") as _f:
             _fields = _f.read().rsplit(")", 1)[1].split()
+    except FileNotFoundError:
+        continue
+    if int(_tid) not in _python:
         _native += (int(_fields[11]) + int(_fields[12])) / os.sysconf("SC_CLK_TCK")
 print(_self.ru_utime + _self.ru_stime + _kids.ru_utime + _kids.ru_stime, *_figures, _native)
 """
