@@ -25,9 +25,9 @@ the ratio rows; measured in this run:
    the continuous PID and with the "digital 1 kHz" switch on (digital loop plus the
    continuous one kept for comparison);
    and the slowest tuner simulation over 16 corners of its sliders (square and sine,
-   0.4 and 10 Hz, kd 0 and 2, tf 6 ms and 0.1 ms): a sine's staircase feeds the
-   derivative a ripple that crosses the limit inside nearly every sample step, and
-   each switching instant located costs about half a millisecond;
+   0.4 and 10 Hz, kd 0 and 2, tf 6 ms and 0.1 ms), printed with the switching
+   instants it located inside sample steps and the CPU time per instant (a sine's
+   held staircase kicks the derivative past the limit in nearly every step);
 4. with saturation never reached, the distance to control's linear closed loop.
 
 Targets, as ratio rows (<= target): (1) CPU time / 10 ms <= 1, / control's <= 0.01
@@ -187,10 +187,10 @@ def tuner_update_time(plant: control.LTI, t: np.ndarray, digital: bool, repeats:
 def tuner_corners(plant: control.LTI, smoke: bool) -> list[tuple[float, dict, int]]:
     """CPU time of the tuner's simulation (``pid_tuner_update``) at corners of its sliders.
 
-    Square and sine references at the lowest and highest frequency the slider offers
-    near the lab's (0.4 and 10 Hz), no and the largest derivative gain, the default and
-    the shortest filter time; kp = 10, ki = 0.2, 1 rad, +/-15 V, clamp. Each with the
-    number of switching instants the continuous loop located inside sample steps.
+    Square and sine references at the lab's 0.4 Hz and the slider's highest 10 Hz, no
+    and the largest derivative gain (kd = 2), the default and the shortest filter time
+    (6 ms, 0.1 ms); kp = 10, ki = 0.2, 1 rad, +/-15 V, clamp. Each with the number of
+    switching instants the continuous loop located inside sample steps.
     """
     t = ml.time_vector(0.5 if smoke else 5.0, 1e-3)
     grid = list(itertools.product(("square", "sine"), (0.4, 10.0), (0.0, 2.0), (0.006, 1e-4)))
@@ -296,14 +296,15 @@ def ratios(smoke: bool) -> list[common.Ratio]:
               f"{upd * 1e3:.2f} ms")
 
     # 3b. the slowest update over corners of the tuner's sliders
-    corners = tuner_corners(P2, smoke)
-    slowest = max(corners, key=lambda c: c[0])
-    print(f"tuner updates at {len(corners)} slider corners: median "
+    corners = sorted(tuner_corners(P2, smoke), key=lambda c: -c[0])
+    print(f"tuner simulations at {len(corners)} slider corners: median "
           f"{statistics.median(c[0] for c in corners) * 1e3:.1f} ms; slowest:")
-    for seconds, settings, switches in sorted(corners, key=lambda c: -c[0])[:3]:
-        print(f"  {seconds * 1e3:7.1f} ms, {switches} switching instants located: {settings}")
-    ratio(f"slowest PIDTuner update of {len(corners)} slider corners: CPU / 30 ms budget",
-          slowest[0] / TUNER_BUDGET_S, 1.0, f"{slowest[0] * 1e3:.0f} ms")
+    for seconds, settings, switches in corners[:3]:
+        per = f", {seconds / switches * 1e3:.2f} ms per instant" if switches else ""
+        print(f"  {seconds * 1e3:7.1f} ms, {switches} switching instants located{per}: "
+              f"{settings}")
+    ratio(f"slowest tuner simulation of {len(corners)} slider corners: CPU / 30 ms budget",
+          corners[0][0] / TUNER_BUDGET_S, 1.0, f"{corners[0][0] * 1e3:.0f} ms")
 
     # 4. unsaturated: the linear closed loop of control
     small = 0.05 * r
