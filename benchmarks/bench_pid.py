@@ -26,8 +26,9 @@ the ratio rows; measured in this run:
    continuous one kept for comparison);
    and the slowest tuner simulation over 16 corners of its sliders (square and sine,
    0.4 and 10 Hz, kd 0 and 2, tf 6 ms and 0.1 ms), printed with the switching
-   instants it located inside sample steps and the CPU time per instant (a sine's
-   held staircase kicks the derivative past the limit in nearly every step);
+   instants it located inside sample steps and the CPU time per instant (the tuner
+   ramps a sine between samples; as a held staircase it would kick a 0.1 ms
+   derivative filter past the limit in every step, 3 s a run);
 4. with saturation never reached, the distance to control's linear closed loop.
 
 Targets, as ratio rows (<= target): (1) CPU time / 10 ms <= 1, / control's <= 0.01

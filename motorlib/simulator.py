@@ -1,14 +1,18 @@
 r"""The PID loop with saturation, simulated exactly between samples.
 
 :func:`simulate` runs the continuous-time loop (plant + integrator + derivative
-filter as one augmented state) with the reference and the disturbance held
-between samples (zero-order hold). Between switches of the saturation the loop
-is linear and time-invariant: every sample step is the exact zero-order-hold
-discretisation (:func:`motorlib.statespace.zoh`, scipy's ``cont2discrete``) of
-the active :class:`Mode`, computed once per mode; long runs of steps in one mode are
-evaluated at once by a prefix scan, and a step inside which the mode changes is
-split at the switching instant, found by ``scipy.optimize.brentq`` on the exact
-solution.
+filter as one augmented state) with the disturbance held between samples
+(zero-order hold) and the reference held or, ``r_between="linear"``, ramping from
+sample to sample (then it is one state more, driven by its slope). Between switches
+of the saturation the loop is linear and time-invariant: every sample step is the
+exact zero-order-hold discretisation (:func:`motorlib.statespace.zoh`, scipy's
+``cont2discrete``) of the active :class:`Mode`, computed once per mode; long runs of
+steps in one mode are evaluated at once by a prefix scan, and a step inside which
+the mode changes is split at the switching instant, found by
+``scipy.optimize.brentq`` on the exact solution. With the ramped reference the
+limits are also checked at 15 instants inside every step: its slope jumps at every
+sample, and a limit crossed and left within one step is seen unless both happen
+within h/16.
 
 The clamp (conditional integration) has one mode more than the saturation: on
 the boundary :math:`v = u_{max}` the running and the stopped integrator can both
@@ -44,8 +48,8 @@ import scipy.optimize
 from . import digital
 from .params import MotorParams
 from .pid import PID
-from .statespace import LinearPlant, as_plant, one_blas_thread, scan, zoh
-from .validation import finite_array, sample_time
+from .statespace import LinearPlant, as_plant, one_blas_thread, scan, zoh, zoh_inside
+from .validation import loop_signals
 
 __all__ = ["SimResult", "simulate", "Mode", "Row"]
 
@@ -108,6 +112,10 @@ _MAX_EVENTS_PER_STEP = 8
 # _CHUNK_MAX, or _CHUNK_SATURATED at a limit (saturation lasts a fraction of a second:
 # scanning to the next jump would compute ten times the steps it keeps)
 _CHUNK, _CHUNK_MIN, _CHUNK_MAX, _CHUNK_SATURATED = 512, 64, 4096, 256
+# a ramped reference: guards also at _INNER - 1 instants inside every step (its slope
+# jumps at each sample, and a derivative filter faster than h overshoots inside the
+# step); held inputs jump only at the samples, where the guards are checked
+_INNER = 16
 
 
 @dataclass
@@ -123,6 +131,7 @@ class _System:
     usat: float
     Phi: np.ndarray | None = None   # one sample step (ZOH), computed when first stepped
     Gam: np.ndarray | None = None
+    inner: np.ndarray | None = None  # [z, w] at a sample -> guards inside the step
 
     def inputs(self, r: float, d: float) -> np.ndarray:
         return np.array([r, d, self.usat, 1.0])
@@ -148,15 +157,18 @@ class _System:
 class _Loop:
     """One plant in closed loop with one continuous PID: the modes and the stepper.
 
-    Augmented state ``z = [x_plant, I (integral term, V), x_f (derivative filter)]``.
+    Augmented state ``z = [x_plant, I (integral term, V), x_f (derivative filter)]``,
+    and with ``linear_r`` the reference itself last: it then ramps between samples, and
+    the first input is its slope instead of its value.
     """
 
-    def __init__(self, pl: LinearPlant, ctrl: PID, h: float):
+    def __init__(self, pl: LinearPlant, ctrl: PID, h: float, linear_r: bool = False):
         self.pl, self.ctrl, self.h = pl, ctrl, h
         self.n = n = pl.A.shape[0]
         self.has_filter = ctrl.kd != 0 and ctrl.tf > 0
         self.pure_derivative = ctrl.kd != 0 and ctrl.tf == 0
-        self.nz = n + 1 + int(self.has_filter)
+        self.linear_r = linear_r
+        self.nz = n + 1 + int(self.has_filter) + int(linear_r)
         if self.pure_derivative and (pl.D != 0 or pl.Dd != 0 or pl.C @ pl.B != 0
                                      or pl.C @ pl.Bd != 0):
             raise ValueError("PID: kd != 0 with tf = 0 (ideal derivative) needs a plant of "
@@ -179,7 +191,9 @@ class _Loop:
         side = mode.side
         X = np.zeros((n, nz + _NW))
         X[:, :n] = np.eye(n)
-        r, d, us, one = (self._unit(nz + i) for i in range(_NW))
+        w0, d, us, one = (self._unit(nz + i) for i in range(_NW))
+        # held: r is the first input; linear: r is the last state and w0 its slope
+        r, slope = (self._unit(nz - 1), w0) if self.linear_r else (w0, None)
         integral = self._unit(n)
         cx = np.zeros(nz + _NW)
         cx[:n] = pl.C
@@ -192,6 +206,8 @@ class _Loop:
             cax = np.zeros(nz + _NW)
             cax[:n] = pl.C @ pl.A
             a = a - c.kd * cax
+            if self.linear_r:                     # the ramp's derivative; a held r has none
+                a = a + c.kd * c.bsd * slope
         u = (a - self.ky * (cx + pl.Dd * d)) / (1 + self.ky * pl.D) if side == 0 else us
         y = cx + pl.D * u + pl.Dd * d
         v = a - self.ky * y
@@ -202,6 +218,8 @@ class _Loop:
         slide_rate = (v - integral)[:n] @ dx
         if self.has_filter:
             slide_rate = slide_rate + v[n + 1] * dxf
+        if self.linear_r:
+            slide_rate = slide_rate + v[nz - 1] * slope
         if mode.frozen:
             dI = np.zeros(nz + _NW)
         elif mode.sliding:
@@ -210,7 +228,8 @@ class _Loop:
             dI = c.ki * e + (u - v) / c.tracking_time
         else:
             dI = c.ki * e
-        dz = np.vstack([dx, dI] + ([dxf] if self.has_filter else []))
+        dz = np.vstack([dx, dI] + ([dxf] if self.has_filter else [])
+                       + ([slope] if self.linear_r else []))
         guards, targets = [], []
         usat = 0.0 if side == 0 else c.u_max if side > 0 else c.u_min
         if side == 0:
@@ -244,6 +263,10 @@ class _Loop:
         s = self.system(mode)
         if s.Phi is None:
             s.Phi, s.Gam = zoh(s.A, s.B, self.h)
+        if self.linear_r and s.inner is None:      # the guards at the inner instants
+            inner = s.guards[:, :self.nz] @ zoh_inside(s.A, s.B, self.h, _INNER)
+            inner[:, :, self.nz:] += s.guards[:, self.nz:]
+            s.inner = inner.reshape(-1, self.nz + _NW).T
         return s
 
     def _slides(self, side: int, z: np.ndarray, r: float, d: float,
@@ -303,11 +326,9 @@ class _Loop:
               z_end: np.ndarray, g_end: float) -> tuple[float, np.ndarray]:
         """brentq on guard j of the exact solution over [0, T]: the instant and the state.
 
-        The ends are known, and each state brentq visits is kept for the one it returns.
-        brentq costs about five exact flows (scipy ``expm``) per instant; a Newton search
-        along the flow from a cubic Hermite start needs two, but scipy's Newton spends on
-        each iteration what a flow costs, and toms748 needs more flows than brentq
-        (``benchmarks/bench_pid.py`` shows brentq's share of the run).
+        The ends are known, and each state brentq visits is kept for the one it returns:
+        about five exact flows (scipy ``expm``) per instant; scipy's Newton and toms748
+        cost more (``benchmarks/bench_pid.py`` shows brentq's share of the run).
         """
         nz = self.nz
         gz, gw = s.guards[j, :nz], s.guards[j, nz:] @ w
@@ -321,20 +342,34 @@ class _Loop:
 
         # 1e-9 steps: the guard there is far inside the tolerance the modes are told
         # apart by (rates of at most ~1e4 V/s), so the next mode starts inside its guards
-        tau = scipy.optimize.brentq(g, 0.0, T, xtol=1e-9 * self.h)
-        g(tau)
+        xtol = 1e-9 * self.h
+        tau = scipy.optimize.brentq(g, 0.0, T, xtol=xtol)
+        # past the crossing, not on the mode's side of it: the next mode then starts
+        # inside its own guard, and is not taken for one that is left at once
+        if g(tau) > 0:
+            tau = min(T, tau + 2 * xtol)
+            if g(tau) > 0:
+                tau = T
         return tau, states[tau][0]
 
     def event_step(self, z: np.ndarray, mode: Mode, r: float, d: float,
-                   z_end: np.ndarray) -> np.ndarray:
-        """One sample step inside which the mode changes: split at each switching instant."""
+                   z_end: np.ndarray, inside: float | None = None) -> np.ndarray:
+        """One sample step inside which the mode changes: split at each switching instant.
+
+        ``inside``: an instant in the step at which a guard is already violated (the
+        step may end back inside the mode).
+        """
         s = self.system(mode)
         remaining = self.h
         for _ in range(_MAX_EVENTS_PER_STEP):
             w = s.inputs(r, d)
-            if np.all(s.guard_values(z_end, w) >= -self.tol):
+            if inside is not None:
+                tau, j, z = self._crossing(s, z, w, inside, s.flow(z, w, inside))
+                inside = None
+            elif np.all(s.guard_values(z_end, w) >= -self.tol):
                 return z_end
-            tau, j, z = self._crossing(s, z, w, remaining, z_end)
+            else:
+                tau, j, z = self._crossing(s, z, w, remaining, z_end)
             self.n_events += 1
             target = s.targets[j]
             side = target.side or s.mode.side
@@ -350,8 +385,10 @@ class _Loop:
             z_end = s.flow(z, s.inputs(r, d), remaining)
         return z_end
 
-    def run(self, r: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """States at every sample and the mode of every step.
+    def run(self, r: np.ndarray, d: np.ndarray, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """States at every sample (from ``z0``) and the mode of every step.
+
+        ``r`` is the first input: the reference, or with ``linear_r`` its slope.
 
         A run of steps in one mode is scanned up to the next jump of the inputs (at most
         :data:`_CHUNK_MAX` steps; :data:`_CHUNK` if they change almost every sample) and
@@ -359,6 +396,7 @@ class _Loop:
         """
         N, nz = r.size, self.nz
         Z = np.zeros((N, nz))
+        Z[0] = z0
         rd = np.column_stack([r, d])
         mode_at = np.zeros(N, dtype=int)
         changes = np.flatnonzero(np.any(np.diff(rd, axis=0) != 0, axis=1)) + 1
@@ -377,6 +415,10 @@ class _Loop:
                 gw = rd[k:k + L] @ s.guards[:, nz:nz + 2].T + s.guards[:, nz + 2:] @ const
                 # NaN or inf (an unstable mode run too far) count as violations
                 bad_end = ~((G[1:] + gw).min(axis=1) >= -self.tol)
+                if self.linear_r:
+                    inner = (Zc[:-1] @ s.inner[:nz] + rd[k:k + L] @ s.inner[nz:nz + 2]
+                             + const @ s.inner[nz + 2:])
+                    bad_end |= ~(inner.min(axis=1) >= -self.tol)
                 j_end = int(np.argmax(bad_end)) if bad_end.any() else L
                 # at a sample the guards change only where r or d jumps
                 jumps = changes[np.searchsorted(changes, k + 1):
@@ -390,7 +432,11 @@ class _Loop:
                 k += j
                 continue
             mode_at[k + j] = mode
-            Z[k + j + 1] = self.event_step(Zc[j], mode, r[k + j], d[k + j], Zc[j + 1])
+            inside = None                  # the earliest inner instant with a guard violated
+            if self.linear_r:
+                first = np.flatnonzero(~(inner[j].reshape(_INNER - 1, -1) >= -self.tol).all(1))
+                inside = (first[0] + 1) * self.h / _INNER if first.size else None
+            Z[k + j + 1] = self.event_step(Zc[j], mode, r[k + j], d[k + j], Zc[j + 1], inside)
             k += j + 1
         mode_at[N - 1] = self.classify(Z[N - 1], r[N - 1], d[N - 1])
         return Z, mode_at
@@ -542,30 +588,9 @@ class SimResult:
 # --------------------------------------------------------------------------- simulate
 
 
-def _check_signals(t: object, r: object, disturbance: object, digital_pid: bool) -> tuple:
-    h = sample_time(t)
-    t = np.asarray(t, dtype=float)
-    r = np.asarray(r, dtype=float)
-    if r.shape != t.shape:
-        raise ValueError(f"r must have the same length as t ({t.size}), got shape {r.shape}")
-    finite_array(r, "r")
-    if disturbance is None:
-        return t, r, np.zeros_like(t), h
-    if callable(disturbance):
-        if not digital_pid:
-            raise ValueError("disturbance: a function of the output needs a digital PID "
-                             "(ctrl.ts set); the continuous loop takes an array")
-        return t, r, disturbance, h
-    d = np.asarray(disturbance, dtype=float)
-    if d.shape != t.shape:
-        raise ValueError(f"disturbance must have the same length as t ({t.size}), "
-                         f"got shape {d.shape}")
-    return t, r, finite_array(d, "disturbance"), h
-
-
 def simulate(plant: control.LTI | MotorParams, ctrl: PID, t: object, r: object,
              disturbance: object = None, *, output: str = "position",
-             disturbance_input: str = "voltage") -> SimResult:
+             disturbance_input: str = "voltage", r_between: str = "hold") -> SimResult:
     r"""Simulate the PID loop with saturation, exactly between samples.
 
     Parameters
@@ -582,7 +607,8 @@ def simulate(plant: control.LTI | MotorParams, ctrl: PID, t: object, r: object,
     t : array_like
         Uniform, increasing sample times (s), starting from rest.
     r : array_like
-        Reference at the times t (same length), held constant between samples.
+        Reference at the times t (same length), held constant between samples or,
+        with ``r_between="linear"``, joined by straight lines.
     disturbance : array_like or callable, optional
         Input disturbance at the times t, held between samples: a voltage added to
         the plant input, or (``disturbance_input="torque"``, plant as MotorParams) a
@@ -595,6 +621,14 @@ def simulate(plant: control.LTI | MotorParams, ctrl: PID, t: object, r: object,
         labels).
     disturbance_input : {"voltage", "torque"}
         Where the disturbance enters.
+    r_between : {"hold", "linear"}
+        How the reference goes from one sample to the next. "hold": a staircase, as
+        the DCMCT's software generates it, and exact for a square wave. "linear": a
+        ramp, the continuous signal of a function generator (a sine sampled every
+        1 ms differs from its chords by at most ``A (2 pi f h)^2 / 8``, 0.05 % of the
+        amplitude at 10 Hz). A staircase kicks the derivative at every sample: with
+        a short ``tf`` each kick hits the limit, which a ramp does not. The digital PID
+        reads r only at its samples, so its result is the same either way.
 
     Returns
     -------
@@ -612,11 +646,11 @@ def simulate(plant: control.LTI | MotorParams, ctrl: PID, t: object, r: object,
     Notes
     -----
     Without saturation the result is the linear closed loop ``P C_r / (1 + P C_y)``
-    driven by the held reference, to rounding. An ideal derivative (``tf = 0``)
+    driven by the reference, to rounding. An ideal derivative (``tf = 0``)
     differentiates the held reference as zero (its impulses at the sample instants
-    are left out); use ``tf > 0`` to model the DCMCT. With unstable gains and
-    finite limits the signals stay finite (the saturation bounds u); without
-    limits they may grow without bound.
+    are left out) and the linear one as its slope; use ``tf > 0`` to model the DCMCT.
+    With unstable gains and finite limits the signals stay finite (the saturation
+    bounds u); without limits they may grow without bound.
 
     Examples
     --------
@@ -630,6 +664,11 @@ def simulate(plant: control.LTI | MotorParams, ctrl: PID, t: object, r: object,
     >>> leak = ml.simulate(P, digital, t, ml.step(t), disturbance=lambda k, y: -0.1 * y)
     >>> round(float(leak.y[-1]), 4)                   # kp (1 - y) = 0.1 y
     0.9091
+    >>> sharp = ml.PID(kp=10, ki=0.2, kd=2, tf=1e-4, u_min=-15, u_max=15)
+    >>> r = ml.sine(t, 1.0, 10.0)
+    >>> stairs, ramps = (ml.simulate(P, sharp, t, r, r_between=b) for b in ("hold", "linear"))
+    >>> t.size - 1, stairs.n_switches, ramps.n_switches < stairs.n_switches / 2   # steps
+    (3000, 2999, True)
     >>> ml.simulate(P, ml.PID(kp=1.0), t, np.ones(5))
     Traceback (most recent call last):
     ...
@@ -637,15 +676,24 @@ def simulate(plant: control.LTI | MotorParams, ctrl: PID, t: object, r: object,
     """
     if not isinstance(ctrl, PID):
         raise ValueError(f"ctrl must be a motorlib.PID, got {type(ctrl).__name__}")
-    t, r, d, h = _check_signals(t, r, disturbance, ctrl.ts is not None)
+    if r_between not in ("hold", "linear"):
+        raise ValueError(f"r_between must be 'hold' or 'linear', got {r_between!r}")
+    t, r, d, h = loop_signals(t, r, disturbance, ctrl.ts is not None)
     pl = as_plant(plant, output, disturbance_input)
     with one_blas_thread(), np.errstate(over="ignore", invalid="ignore"):
         if ctrl.ts is not None:
             out = digital.run(pl, ctrl, r, d, h)
             return SimResult(t, r, out["y"], out["u"], out["v"], r - out["y"],
                              out["integral"], out["u"] != out["v"], out["d"], ctrl, 0, output)
-        loop = _Loop(pl, ctrl, h)
-        Z, mode_at = loop.run(r, d)
-        y, u, v, e = loop.signals(Z, mode_at, r, d)
+        loop = _Loop(pl, ctrl, h, linear_r=r_between == "linear")
+        z0 = np.zeros(loop.nz)
+        if loop.linear_r:         # the first input is the slope (the last sample's: the one
+            first = np.diff(r, append=r[-1:]) / h      # arriving) and r starts as a state
+            first[-1] = first[-2] if r.size > 1 else 0.0
+            z0[-1] = r[0]
+        else:
+            first = r
+        Z, mode_at = loop.run(first, d, z0)
+        y, u, v, e = loop.signals(Z, mode_at, first, d)
     return SimResult(t, r, y, u, v, e, Z[:, loop.n].copy(), mode_at != Mode.LINEAR, d, ctrl,
                      loop.n_events, output)

@@ -4,8 +4,9 @@ r"""Linear plants in state space: the realisation the simulator uses, and its ex
 Model 1 in its physical states (:meth:`LinearPlant.of_motor`) or any control LTI
 model (:func:`as_plant`). :func:`zoh` is the package's one zero-order-hold
 discretisation (scipy's ``cont2discrete``), used by :mod:`motorlib.simulator` and
-the virtual rig; :func:`scan` evaluates a linear recurrence over many steps at once
-(the simulators' runs of steps in one mode); :func:`one_blas_thread` keeps BLAS from
+the virtual rig, and :func:`zoh_inside` the same at instants inside a step;
+:func:`scan` evaluates a linear recurrence over many steps at once (the simulators'
+runs of steps in one mode); :func:`one_blas_thread` keeps BLAS from
 spreading the small matrices over threads.
 
 Examples
@@ -26,12 +27,13 @@ from dataclasses import dataclass, replace
 
 import control
 import numpy as np
+import scipy.linalg
 import scipy.signal
 import threadpoolctl
 
 from .params import MotorParams
 
-__all__ = ["LinearPlant", "as_plant", "zoh", "scan", "one_blas_thread"]
+__all__ = ["LinearPlant", "as_plant", "zoh", "zoh_inside", "scan", "one_blas_thread"]
 
 
 @functools.cache
@@ -75,6 +77,28 @@ def zoh(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]
     Phi, Gam, *_ = scipy.signal.cont2discrete((A, B, np.zeros((1, n)), np.zeros((1, m))), h,
                                               method="zoh")
     return Phi, Gam
+
+
+def zoh_inside(A: np.ndarray, B: np.ndarray, h: float, m: int) -> np.ndarray:
+    """``[Phi Gam]`` of :func:`zoh` at the ``m - 1`` instants ``j h / m`` inside a step.
+
+    One exact ``scipy.linalg.expm`` for ``h / m`` and its powers: shape
+    ``(m - 1, n, n + inputs)``, so that ``out[j - 1] @ [x, u]`` is the state at ``j h / m``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> out = zoh_inside(np.array([[-1.0]]), np.array([[1.0]]), 1.0, 4)
+    >>> bool(np.allclose(out[:, 0, 0], np.exp(-np.array([0.25, 0.5, 0.75]))))
+    True
+    """
+    n, m_in = B.shape
+    M = np.zeros((n + m_in, n + m_in))
+    M[:n] = np.hstack([A, B]) * (h / m)
+    powers = [scipy.linalg.expm(M)]
+    for _ in range(m - 2):
+        powers.append(powers[0] @ powers[-1])
+    return np.stack(powers)[:, :n]
 
 
 def scan(Phi: np.ndarray, b: np.ndarray, z0: np.ndarray) -> np.ndarray:

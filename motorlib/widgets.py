@@ -319,7 +319,10 @@ def pid_tuner_update(plant: control.LTI | MotorParams, t: np.ndarray, *, kp: flo
     saturation : bool
         Limit the voltage to +/- ``u_limit`` V.
     reference : {"square", "sine"}
-        The reference wave, of ``amplitude`` (rad) and ``frequency`` (Hz).
+        The reference wave, of ``amplitude`` (rad) and ``frequency`` (Hz). The square
+        is held between samples, the sine joined by straight lines (``r_between``
+        of :func:`motorlib.simulate`): a function generator's wave, not a staircase
+        whose steps the derivative would kick at every sample.
     digital : bool
         Run the DCMCT's digital PID (``ts =`` :data:`DIGITAL_TS`, output held between
         samples) and, for comparison, the continuous one too.
@@ -346,17 +349,18 @@ def pid_tuner_update(plant: control.LTI | MotorParams, t: np.ndarray, *, kp: flo
     (0.001, ['metric', 'continuous', 'digital', '1', 'kHz', 'change'])
     """
     if reference == "square":
-        r = square(t, amplitude, frequency)
+        r, between = square(t, amplitude, frequency), "hold"
     elif reference == "sine":
-        r = sine(t, amplitude, frequency)
+        r, between = sine(t, amplitude, frequency), "linear"
     else:
         raise ValueError(f"reference must be 'square' or 'sine', got {reference!r}")
     limit = u_limit if saturation else np.inf
     ctrl = PID(kp=kp, ki=ki, kd=kd, bsp=bsp, bsd=bsd, tf=tf, u_min=-limit, u_max=limit,
                antiwindup=antiwindup, ts=DIGITAL_TS if digital else None)
-    res = simulate(plant, ctrl, t, r, output=output)
+    res = simulate(plant, ctrl, t, r, output=output, r_between=between)
     metrics = res.metrics()
-    comparison = simulate(plant, ctrl.with_(ts=None), t, r, output=output) if digital else None
+    comparison = (simulate(plant, ctrl.with_(ts=None), t, r, output=output, r_between=between)
+                  if digital else None)
     runs = {} if comparison is None else {_LOOP_NAMES[False]: comparison.metrics()}
     runs[_LOOP_NAMES[bool(digital)]] = metrics
     units = "rad" if output == "position" else "rad/s"

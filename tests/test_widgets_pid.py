@@ -58,6 +58,21 @@ def test_sine_reference_has_no_step_metrics(model2):
         ml.widgets.pid_tuner_update(model2, T, **values(reference="ramp"))
 
 
+@pytest.mark.parametrize(("reference", "between"), [("sine", "linear"), ("square", "hold")])
+def test_tuner_ramps_a_sine_and_holds_a_square(model2, reference, between):
+    """A function generator's sine is continuous; the staircase would kick a short-tf
+    derivative against the limit at every sample (kd = 2, tf = 0.1 ms here)."""
+    settings = values(reference=reference, frequency=10.0, kp=10.0, ki=0.2, kd=2.0, tf=1e-4)
+    out = ml.widgets.pid_tuner_update(model2, T, **settings)
+    ctrl = ml.PID(kp=10.0, ki=0.2, kd=2.0, tf=1e-4, bsp=settings["bsp"], bsd=settings["bsd"],
+                  antiwindup=settings["antiwindup"])
+    r = ml.sine(T, settings["amplitude"], 10.0) if reference == "sine" else \
+        ml.square(T, settings["amplitude"], 10.0)
+    for b in ("hold", "linear"):
+        same = ml.simulate(model2, ctrl, T, r, r_between=b)
+        assert np.array_equal(same.y, out["result"].y) == (b == between)
+
+
 def test_tuner_moves_lines_resets_and_overlays(model2):
     rec_t = np.linspace(0, 5, 501)
     tuner = ml.widgets.PIDTuner(model2, recording=(rec_t, np.sin(rec_t)))
