@@ -9,10 +9,12 @@ exact zero-order-hold discretisation (:func:`motorlib.statespace.zoh`, scipy's
 ``cont2discrete``) of the active :class:`Mode`, computed once per mode; long runs of
 steps in one mode are evaluated at once by a prefix scan, and a step inside which
 the mode changes is split at the switching instant, found by
-``scipy.optimize.brentq`` on the exact solution. With the ramped reference the
-limits are also checked at 15 instants inside every step: its slope jumps at every
-sample, and a limit crossed and left within one step is seen unless both happen
-within h/16.
+``scipy.optimize.brentq`` on the exact solution. In a mode with a time constant
+shorter than the step, a kick can cross a limit and come back before the next
+sample: there the limits are also checked at 15 instants inside the steps that
+start a run or an input jump, and from each switch to the end of its step, so that
+such an excursion is missed only if it lasts less than h/16. The result is a
+:class:`SimResult` (:mod:`motorlib.simresult`).
 
 The clamp (conditional integration) has one mode more than the saturation: on
 the boundary :math:`v = u_{max}` the running and the stopped integrator can both
@@ -36,7 +38,6 @@ Examples
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -48,8 +49,9 @@ import scipy.optimize
 from . import digital
 from .params import MotorParams
 from .pid import PID
+from .simresult import SimResult
 from .statespace import LinearPlant, as_plant, one_blas_thread, scan, zoh, zoh_inside
-from .validation import loop_signals
+from .validation import finite_array, sample_time
 
 __all__ = ["SimResult", "simulate", "Mode", "Row"]
 
@@ -112,9 +114,11 @@ _MAX_EVENTS_PER_STEP = 8
 # _CHUNK_MAX, or _CHUNK_SATURATED at a limit (saturation lasts a fraction of a second:
 # scanning to the next jump would compute ten times the steps it keeps)
 _CHUNK, _CHUNK_MIN, _CHUNK_MAX, _CHUNK_SATURATED = 512, 64, 4096, 256
-# a ramped reference: guards also at _INNER - 1 instants inside every step (its slope
-# jumps at each sample, and a derivative filter faster than h overshoots inside the
-# step); held inputs jump only at the samples, where the guards are checked
+# in a mode with a time constant shorter than a step (|eigenvalue| h > 1), a transient
+# may cross a limit and come back before the next sample: there the guards are also
+# checked at _INNER - 1 instants inside the first step of each run in the mode, each
+# step that starts at a jump of the inputs and the one after it (a ramped reference's
+# slope jumps at every sample), and from each switch to the end of its step
 _INNER = 16
 
 
@@ -131,6 +135,7 @@ class _System:
     usat: float
     Phi: np.ndarray | None = None   # one sample step (ZOH), computed when first stepped
     Gam: np.ndarray | None = None
+    fast: bool | None = None         # a time constant shorter than h
     inner: np.ndarray | None = None  # [z, w] at a sample -> guards inside the step
 
     def inputs(self, r: float, d: float) -> np.ndarray:
@@ -263,11 +268,32 @@ class _Loop:
         s = self.system(mode)
         if s.Phi is None:
             s.Phi, s.Gam = zoh(s.A, s.B, self.h)
-        if self.linear_r and s.inner is None:      # the guards at the inner instants
+        return self._with_inner(s)
+
+    def _with_inner(self, s: _System) -> _System:
+        if s.fast is None:
+            s.fast = bool(s.A.size and np.abs(np.linalg.eigvals(s.A)).max() * self.h > 1)
+        if s.fast and s.inner is None:              # the guards at the inner instants
             inner = s.guards[:, :self.nz] @ zoh_inside(s.A, s.B, self.h, _INNER)
             inner[:, :, self.nz:] += s.guards[:, self.nz:]
             s.inner = inner.reshape(-1, self.nz + _NW).T
         return s
+
+    def _inside(self, s: _System, z: np.ndarray, w: np.ndarray, elapsed: float) -> float | None:
+        """The first inner instant after ``elapsed`` (s into the step) at which a guard of
+        the mode is violated, as time from ``elapsed``; None if none is."""
+        dt, ng, inner = self.h / _INNER, s.guards.shape[0], self._with_inner(s).inner
+        first = int(elapsed // dt) + 1
+        if not s.fast or first >= _INNER or not ng:
+            return None
+        if elapsed == 0:                        # at a sample: the inner instants at once
+            g = (np.concatenate([z, w]) @ inner).reshape(-1, ng)
+        else:                                   # the next one, and the rest from there
+            zj = s.flow(z, w, first * dt - elapsed)
+            later = np.concatenate([zj, w]) @ inner[:, :ng * (_INNER - 1 - first)]
+            g = np.concatenate([s.guard_values(zj, w), later]).reshape(-1, ng)
+        bad = np.flatnonzero(~(g >= -self.tol).all(axis=1))
+        return (first + bad[0]) * dt - elapsed if bad.size else None
 
     def _slides(self, side: int, z: np.ndarray, r: float, d: float,
                 v: float | None = None) -> bool:
@@ -363,6 +389,8 @@ class _Loop:
         remaining = self.h
         for _ in range(_MAX_EVENTS_PER_STEP):
             w = s.inputs(r, d)
+            if inside is None and remaining < self.h:
+                inside = self._inside(s, z, w, self.h - remaining)
             if inside is not None:
                 tau, j, z = self._crossing(s, z, w, inside, s.flow(z, w, inside))
                 inside = None
@@ -415,10 +443,12 @@ class _Loop:
                 gw = rd[k:k + L] @ s.guards[:, nz:nz + 2].T + s.guards[:, nz + 2:] @ const
                 # NaN or inf (an unstable mode run too far) count as violations
                 bad_end = ~((G[1:] + gw).min(axis=1) >= -self.tol)
-                if self.linear_r:
-                    inner = (Zc[:-1] @ s.inner[:nz] + rd[k:k + L] @ s.inner[nz:nz + 2]
+                if s.fast:      # steps a transient may cross and leave: the inner instants
+                    at = changes[np.searchsorted(changes, k):np.searchsorted(changes, k + L)] - k
+                    near = np.concatenate([[0], at, at[at < L - 1] + 1])
+                    inner = (Zc[near] @ s.inner[:nz] + rd[k + near] @ s.inner[nz:nz + 2]
                              + const @ s.inner[nz + 2:])
-                    bad_end |= ~(inner.min(axis=1) >= -self.tol)
+                    bad_end[near] |= ~(inner.min(axis=1) >= -self.tol)
                 j_end = int(np.argmax(bad_end)) if bad_end.any() else L
                 # at a sample the guards change only where r or d jumps
                 jumps = changes[np.searchsorted(changes, k + 1):
@@ -432,10 +462,7 @@ class _Loop:
                 k += j
                 continue
             mode_at[k + j] = mode
-            inside = None                  # the earliest inner instant with a guard violated
-            if self.linear_r:
-                first = np.flatnonzero(~(inner[j].reshape(_INNER - 1, -1) >= -self.tol).all(1))
-                inside = (first[0] + 1) * self.h / _INNER if first.size else None
+            inside = self._inside(s, Zc[j], s.inputs(r[k + j], d[k + j]), 0.0)
             Z[k + j + 1] = self.event_step(Zc[j], mode, r[k + j], d[k + j], Zc[j + 1], inside)
             k += j + 1
         mode_at[N - 1] = self.classify(Z[N - 1], r[N - 1], d[N - 1])
@@ -456,136 +483,28 @@ class _Loop:
         return sig
 
 
-# --------------------------------------------------------------------------- results
-
-
-@dataclass(frozen=True)
-class SimResult:
-    """The closed loop's signals at the sample times.
-
-    Attributes
-    ----------
-    t, r, y : numpy.ndarray
-        Time (s), reference and plant output (rad, or rad/s for velocity control).
-    u : numpy.ndarray
-        Plant voltage after the saturation (V), just after each sample instant.
-    v : numpy.ndarray
-        Unsaturated controller output (V).
-    e : numpy.ndarray
-        Error r - y.
-    integral : numpy.ndarray
-        The integral term (V).
-    saturated : numpy.ndarray
-        Boolean, True where u is at a limit.
-    disturbance : numpy.ndarray
-        The disturbance used (zeros if none).
-    ctrl : PID
-        The controller simulated.
-    n_switches : int
-        Switching instants located inside sample steps (continuous controller).
-    output : str
-        "position" or "velocity": what y is.
-    """
-
-    t: np.ndarray
-    r: np.ndarray
-    y: np.ndarray
-    u: np.ndarray
-    v: np.ndarray
-    e: np.ndarray
-    integral: np.ndarray
-    saturated: np.ndarray
-    disturbance: np.ndarray
-    ctrl: PID
-    n_switches: int = 0
-    output: str = "position"
-
-    @property
-    def saturation_reached(self) -> bool:
-        """True when the voltage hit a limit at some sample."""
-        return bool(np.any(self.saturated))
-
-    @property
-    def peak_voltage(self) -> float:
-        """max |u| (V)."""
-        return float(np.max(np.abs(self.u)))
-
-    @property
-    def finite(self) -> bool:
-        """True when every signal is finite (an unsaturated unstable loop may overflow)."""
-        return bool(np.all(np.isfinite(self.y)) and np.all(np.isfinite(self.u)))
-
-    def metrics(self) -> dict:
-        """Tracking metrics of the run (:func:`motorlib.tracking_metrics` means).
-
-        For a square-wave reference (two levels): ``rise_time``, ``settling_time`` (inf and
-        ``settled`` False when an edge did not settle), ``overshoot`` (%),
-        ``steady_state_error`` (mean |error| at the end of the edges); always
-        ``peak_voltage`` (V), ``iae`` (integral of |r - y| over the run) and
-        ``max_error`` (max |r - y| over the last quarter of the run). Never NaN.
-
-        Examples
-        --------
-        >>> import motorlib as ml
-        >>> P = ml.first_order(17.49, 0.0815) * ml.integrator()
-        >>> t = ml.time_vector(5.0, 1e-3)
-        >>> m = ml.simulate(P, ml.PID(kp=1.0), t, ml.square(t, 1.0, 0.4)).metrics()
-        >>> round(m["rise_time"], 3), m["settled"], round(m["overshoot"], 2)
-        (0.102, True, 23.49)
-
-        (Second order, zeta = 1/(2 sqrt(K tau)) = 0.419: overshoot 23.5 %.)
-        """
-        from .metrics import tracking_metrics
-
-        err = np.abs(self.r - self.y)
-        if not np.all(np.isfinite(err)):
-            err = np.where(np.isfinite(err), err, np.finfo(float).max)
-        out = {
-            "peak_voltage": self.peak_voltage if self.finite else math.inf,
-            "iae": float(np.trapezoid(err, self.t)),
-            "max_error": float(np.max(err[3 * err.size // 4:])),
-        }
-        if np.unique(self.r).size != 2:     # not a square wave: no step metrics
-            return out
-        try:
-            tm = tracking_metrics(self.t, self.r, np.nan_to_num(self.y)).mean
-        except ValueError:                   # no full edge in the record
-            return out
-        out.update(rise_time=tm["rise_time"], settling_time=tm["settling_time"],
-                   settled=tm["settled"], overshoot=tm["overshoot"],
-                   steady_state_error=tm["abs_steady_state_error"], n_edges=tm["n_edges"])
-        return out
-
-    def plot(self, axes: Sequence | None = None, *, label: str | None = None,
-             reference: bool = True, limits: bool = True, unit: str | None = None,
-             **line_kw) -> Sequence:
-        """Output (and reference) above, voltage (and its limits) below; returns the axes.
-
-        Like python-control's ``TimeResponseData.plot``: the result draws itself, through
-        :func:`motorlib.plots.loop_response` (see there for the arguments; ``unit``
-        defaults to rad or rad/s after ``output``). Pass the returned axes to the next
-        run's ``plot`` to overlay runs.
-
-        Examples
-        --------
-        >>> import motorlib as ml
-        >>> t = ml.time_vector(2.5, 1e-3)
-        >>> runs = [ml.simulate(ml.first_order(17.5, 0.08) * ml.integrator(), ml.PID(kp=kp),
-        ...                     t, ml.square(t)) for kp in (1, 3)]
-        >>> axes = runs[0].plot(label="kp = 1")
-        >>> axes = runs[1].plot(axes, label="kp = 3")
-        >>> len(axes[0].lines), axes[1].get_ylabel()    # one reference, two runs
-        (3, 'voltage (V)')
-        """
-        from .plots import loop_response
-
-        if unit is None:
-            unit = "rad" if self.output == "position" else "rad/s"
-        return loop_response(self, axes, label=label, reference=reference, limits=limits,
-                             unit=unit, **line_kw)
-
-
 # --------------------------------------------------------------------------- simulate
+
+
+def _check_signals(t: object, r: object, disturbance: object, digital_pid: bool) -> tuple:
+    h = sample_time(t)
+    t = np.asarray(t, dtype=float)
+    r = np.asarray(r, dtype=float)
+    if r.shape != t.shape:
+        raise ValueError(f"r must have the same length as t ({t.size}), got shape {r.shape}")
+    finite_array(r, "r")
+    if disturbance is None:
+        return t, r, np.zeros_like(t), h
+    if callable(disturbance):
+        if not digital_pid:
+            raise ValueError("disturbance: a function of the output needs a digital PID "
+                             "(ctrl.ts set); the continuous loop takes an array")
+        return t, r, disturbance, h
+    d = np.asarray(disturbance, dtype=float)
+    if d.shape != t.shape:
+        raise ValueError(f"disturbance must have the same length as t ({t.size}), "
+                         f"got shape {d.shape}")
+    return t, r, finite_array(d, "disturbance"), h
 
 
 def simulate(plant: control.LTI | MotorParams, ctrl: PID, t: object, r: object,
@@ -678,7 +597,7 @@ def simulate(plant: control.LTI | MotorParams, ctrl: PID, t: object, r: object,
         raise ValueError(f"ctrl must be a motorlib.PID, got {type(ctrl).__name__}")
     if r_between not in ("hold", "linear"):
         raise ValueError(f"r_between must be 'hold' or 'linear', got {r_between!r}")
-    t, r, d, h = loop_signals(t, r, disturbance, ctrl.ts is not None)
+    t, r, d, h = _check_signals(t, r, disturbance, ctrl.ts is not None)
     pl = as_plant(plant, output, disturbance_input)
     with one_blas_thread(), np.errstate(over="ignore", invalid="ignore"):
         if ctrl.ts is not None:

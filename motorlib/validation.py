@@ -28,8 +28,7 @@ import numbers
 
 import numpy as np
 
-__all__ = ["UNIFORM_TOLERANCE", "number", "positive", "finite_array", "vector", "sample_time",
-           "loop_signals"]
+__all__ = ["UNIFORM_TOLERANCE", "number", "positive", "finite_array", "vector", "sample_time"]
 
 #: How far (in sample steps) a time may sit off the uniform grid from ``t[0]`` to
 #: ``t[-1]`` and still count as uniformly sampled: loose enough for times stored
@@ -132,31 +131,3 @@ def sample_time(t: object, name: str = "t") -> float:
                          f"the uniform grid of step {h:.6g} s (tolerance "
                          f"{UNIFORM_TOLERANCE:g} steps)")
     return h
-
-
-def loop_signals(t: object, r: object, disturbance: object, digital_pid: bool) -> tuple:
-    """``simulate``'s signals: ``(t, r, d, h)``, d zeros, an array or (digital PID) a function.
-
-    Examples
-    --------
-    >>> loop_signals([0.0, 0.5, 1.0], [0, 1, 1], None, False)[2:]
-    (array([0., 0., 0.]), 0.5)
-    """
-    h = sample_time(t)
-    t = np.asarray(t, dtype=float)
-    r = np.asarray(r, dtype=float)
-    if r.shape != t.shape:
-        raise ValueError(f"r must have the same length as t ({t.size}), got shape {r.shape}")
-    finite_array(r, "r")
-    if disturbance is None:
-        return t, r, np.zeros_like(t), h
-    if callable(disturbance):
-        if not digital_pid:
-            raise ValueError("disturbance: a function of the output needs a digital PID "
-                             "(ctrl.ts set); the continuous loop takes an array")
-        return t, r, disturbance, h
-    d = np.asarray(disturbance, dtype=float)
-    if d.shape != t.shape:
-        raise ValueError(f"disturbance must have the same length as t ({t.size}), "
-                         f"got shape {d.shape}")
-    return t, r, finite_array(d, "disturbance"), h

@@ -69,8 +69,9 @@ def test_saturated_p_loop_on_a_ramp_matches_closed_form():
     assert res.n_switches == 1
 
 
-def radau_ramped(c: ml.PID, t: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """The continuous loop on Model 2 as an ODE, r a straight line over each step (Radau)."""
+def radau_loop(c: ml.PID, t: np.ndarray, r: np.ndarray, ramp: bool = True) -> np.ndarray:
+    """The continuous loop on Model 2 as an ODE, r a straight line over each step (or held),
+    one Radau solve per step."""
     h, kdf = t[1] - t[0], c.kd / c.tf
 
     def rhs(tau, z, r0, slope):
@@ -83,7 +84,7 @@ def radau_ramped(c: ml.PID, t: np.ndarray, r: np.ndarray) -> np.ndarray:
     z, y = np.zeros(4), np.zeros(t.size)
     for k in range(t.size - 1):
         sol = scipy.integrate.solve_ivp(rhs, (0, h), z, method="Radau", rtol=1e-11,
-                                        atol=1e-13, args=(r[k], (r[k + 1] - r[k]) / h))
+                                        atol=1e-13, args=(r[k], (r[k + 1] - r[k]) / h * ramp))
         z = sol.y[:, -1]
         y[k + 1] = z[0]
     return y
@@ -98,7 +99,18 @@ def test_a_limit_crossed_and_left_inside_one_step_is_followed(model2):
     c = ml.PID(kp=10, ki=2, kd=0.3, tf=1e-3, u_min=-15, u_max=15, antiwindup="clamp")
     res = ml.simulate(model2, c, t, r, r_between="linear")
     assert np.abs(res.v[[7, 8]]).max() < 15 and res.n_switches > res.saturated.sum()
-    np.testing.assert_allclose(res.y, radau_ramped(c, t, r), atol=1e-9, rtol=0)
+    np.testing.assert_allclose(res.y, radau_loop(c, t, r), atol=1e-9, rtol=0)
+
+
+def test_a_held_kick_that_leaves_and_reenters_the_limit_inside_a_step_is_followed(model2):
+    """kp = 100, tf = 0.1 ms, a held 10 Hz sine: each sample's jump kicks v past 15 V; it
+    falls back through the limit and, pushed by kp, crosses it again before the next
+    sample. Checking only where each mode ends misses that (2e-3 rad within 60 ms)."""
+    t = ml.time_vector(0.06, 1e-3)
+    r = ml.sine(t, 1.0, 10.0)
+    c = ml.PID(kp=100, ki=0.2, kd=0.15, tf=1e-4, u_min=-15, u_max=15, antiwindup="clamp")
+    res = ml.simulate(model2, c, t, r)
+    np.testing.assert_allclose(res.y, radau_loop(c, t, r, ramp=False), atol=1e-9, rtol=0)
 
 
 def test_a_sharp_derivative_hits_the_limit_at_every_step_of_a_staircase_only(model2):
