@@ -28,7 +28,7 @@ the ratio rows; measured in this run:
    0.4 and 10 Hz, kd 0 and 2, tf 6 ms and 0.1 ms), printed with the switching
    instants it located inside sample steps and the CPU time per instant (the tuner
    ramps a sine between samples; as a held staircase it would kick a 0.1 ms
-   derivative filter past the limit in every step, 3 s a run);
+   derivative filter past the limit in every step);
 4. with saturation never reached, the distance to control's linear closed loop.
 
 Targets, as ratio rows (<= target): (1) CPU time / 10 ms <= 1, / control's <= 0.01
