@@ -9,12 +9,20 @@ exact zero-order-hold discretisation (:func:`motorlib.statespace.zoh`, scipy's
 ``cont2discrete``) of the active :class:`Mode`, computed once per mode; long runs of
 steps in one mode are evaluated at once by a prefix scan, and a step inside which
 the mode changes is split at the switching instant, found by
-``scipy.optimize.brentq`` on the exact solution. In a mode with a time constant
-shorter than the step, a kick can cross a limit and come back before the next
-sample: there the limits are also checked at 15 instants inside the steps that
-start a run or an input jump, and from each switch to the end of its step, so that
-such an excursion is missed only if it lasts less than h/16. The result is a
-:class:`SimResult` (:mod:`motorlib.simresult`).
+``scipy.optimize.brentq`` on the exact solution. A limit can also be crossed and
+left again between two samples:
+
+* in a mode with a time constant shorter than the step, by a kick: there the limits
+  are also checked at 15 instants inside the steps that start a run or an input
+  jump, and from each switch to the end of its step;
+* in any mode, at the bottom of a slow dip: where a guard falls at the start of a
+  step and rises at its end, and the cubic through its end values and rates comes
+  within its error bound of zero, the bottom is found exactly (brentq on the guard's
+  rate) in a slow mode, or the 15 inner instants are checked in a fast one.
+
+So an excursion is missed only if it lasts less than h/16 in a fast mode. The result
+is a :class:`SimResult` (:mod:`motorlib.simresult`); the modes are in
+:mod:`motorlib.modes`.
 
 The clamp (conditional integration) has one mode more than the saturation: on
 the boundary :math:`v = u_{max}` the running and the stopped integrator can both
@@ -38,8 +46,6 @@ Examples
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from enum import IntEnum
 
 import control
 import numpy as np
@@ -47,6 +53,9 @@ import scipy.linalg
 import scipy.optimize
 
 from . import digital
+from .modes import NW as _NW
+from .modes import Mode, Row
+from .modes import ModeSystem as _System
 from .params import MotorParams
 from .pid import PID
 from .simresult import SimResult
@@ -56,58 +65,8 @@ from .validation import finite_array, sample_time
 __all__ = ["SimResult", "simulate", "Mode", "Row"]
 
 
-# --------------------------------------------------------------------------- loop modes
+# --------------------------------------------------------------------------- the loop
 
-
-class Mode(IntEnum):
-    """Where the loop is: linear, or at a limit with the integrator running, stopped
-    (clamp) or sliding along the limit (clamp on the boundary)."""
-
-    LINEAR = 0
-    UPPER = 1
-    LOWER = 2
-    UPPER_FROZEN = 3
-    LOWER_FROZEN = 4
-    UPPER_SLIDE = 5
-    LOWER_SLIDE = 6
-
-    @property
-    def side(self) -> int:
-        """0 linear, +1 at u_max, -1 at u_min."""
-        return _SIDE[self]
-
-    @property
-    def frozen(self) -> bool:
-        return self in (Mode.UPPER_FROZEN, Mode.LOWER_FROZEN)
-
-    @property
-    def sliding(self) -> bool:
-        return self in (Mode.UPPER_SLIDE, Mode.LOWER_SLIDE)
-
-    @staticmethod
-    def at(side: int, integrator: str = "run") -> Mode:
-        """The mode at a side (0, +1, -1) with the integrator "run", "frozen" or "slide"."""
-        return Mode.LINEAR if side == 0 else _AT[side, integrator]
-
-
-_SIDE = {mode: 0 if mode == Mode.LINEAR else 1 if mode.name.startswith("UPPER") else -1
-         for mode in Mode}
-_AT = {(side, integrator): Mode[name + suffix]
-       for side, name in ((1, "UPPER"), (-1, "LOWER"))
-       for integrator, suffix in (("run", ""), ("frozen", "_FROZEN"), ("slide", "_SLIDE"))}
-
-
-class Row(IntEnum):
-    """The loop's signals, as affine rows over ``[z, w]``."""
-
-    Y = 0     # plant output
-    U = 1     # plant voltage (after the saturation)
-    V = 2     # unsaturated controller output
-    E = 3     # error r - y
-
-
-# inputs w = [r, d, u_sat, 1], constant over one sample step (zero-order hold)
-_NW = 4
 _MAX_EVENTS_PER_STEP = 8
 # steps scanned at once: up to the next jump of r or d (where a mode usually ends),
 # or _CHUNK if the inputs change more often than every _CHUNK_MIN samples; at most
@@ -120,43 +79,10 @@ _CHUNK, _CHUNK_MIN, _CHUNK_MAX, _CHUNK_SATURATED = 512, 64, 4096, 256
 # step that starts at a jump of the inputs and the one after it (a ramped reference's
 # slope jumps at every sample), and from each switch to the end of its step
 _INNER = 16
+# a slow guard's cubic (Hermite) through its end values and rates, evaluated here
+_HERMITE_AT = np.linspace(0.0, 1.0, 33)
 
 
-@dataclass
-class _System:
-    """The loop's dynamics in one mode: z' = A z + B w; every guard >= 0 while it holds."""
-
-    mode: Mode
-    A: np.ndarray             # (nz, nz)
-    B: np.ndarray             # (nz, 4)
-    rows: np.ndarray          # (4, nz + 4): Row.Y, U, V, E
-    guards: np.ndarray        # (ng, nz + 4)
-    targets: list[Mode]       # mode entered when guard j crosses zero
-    usat: float
-    Phi: np.ndarray | None = None   # one sample step (ZOH), computed when first stepped
-    Gam: np.ndarray | None = None
-    fast: bool | None = None         # a time constant shorter than h
-    inner: np.ndarray | None = None  # [z, w] at a sample -> guards inside the step
-
-    def inputs(self, r: float, d: float) -> np.ndarray:
-        return np.array([r, d, self.usat, 1.0])
-
-    def value(self, row: Row, z: np.ndarray, w: np.ndarray) -> float:
-        nz = z.size
-        return float(self.rows[row, :nz] @ z + self.rows[row, nz:] @ w)
-
-    def guard_values(self, z: np.ndarray, w: np.ndarray) -> np.ndarray:
-        nz = z.size
-        return self.guards[:, :nz] @ z + self.guards[:, nz:] @ w
-
-    def flow(self, z: np.ndarray, w: np.ndarray, tau: float) -> np.ndarray:
-        """The state after ``tau`` s in this mode with the inputs held (exact)."""
-        # z and the constant forcing B w as one autonomous system [z, 1]' = M [z, 1]
-        nz = z.size
-        M = np.zeros((nz + 1, nz + 1))
-        M[:nz, :nz], M[:nz, nz] = self.A * tau, (self.B @ w) * tau
-        E = scipy.linalg.expm(M)
-        return E[:nz, :nz] @ z + E[:nz, nz]
 
 
 class _Loop:
@@ -279,21 +205,108 @@ class _Loop:
             s.inner = inner.reshape(-1, self.nz + _NW).T
         return s
 
-    def _inside(self, s: _System, z: np.ndarray, w: np.ndarray, elapsed: float) -> float | None:
-        """The first inner instant after ``elapsed`` (s into the step) at which a guard of
-        the mode is violated, as time from ``elapsed``; None if none is."""
+    def _inside(self, s: _System, z: np.ndarray, w: np.ndarray, elapsed: float,
+                z_end: np.ndarray, dip: bool = True) -> float | None:
+        """The first instant after ``elapsed`` (s into the step; ``z_end`` at its end) at
+        which a guard of the mode is violated, as time from ``elapsed``, or None: in a fast
+        mode the first inner instant, then (``dip``) the bottom of a dip (:meth:`_dip`)."""
         dt, ng, inner = self.h / _INNER, s.guards.shape[0], self._with_inner(s).inner
         first = int(elapsed // dt) + 1
-        if not s.fast or first >= _INNER or not ng:
+        if not ng:
             return None
-        if elapsed == 0:                        # at a sample: the inner instants at once
-            g = (np.concatenate([z, w]) @ inner).reshape(-1, ng)
-        else:                                   # the next one, and the rest from there
-            zj = s.flow(z, w, first * dt - elapsed)
-            later = np.concatenate([zj, w]) @ inner[:, :ng * (_INNER - 1 - first)]
-            g = np.concatenate([s.guard_values(zj, w), later]).reshape(-1, ng)
-        bad = np.flatnonzero(~(g >= -self.tol).all(axis=1))
-        return (first + bad[0]) * dt - elapsed if bad.size else None
+        if s.fast and first < _INNER:
+            if elapsed == 0:                    # at a sample: the inner instants at once
+                g = (np.concatenate([z, w]) @ inner).reshape(-1, ng)
+            else:                               # the next one, and the rest from there
+                zj = s.flow(z, w, first * dt - elapsed)
+                later = np.concatenate([zj, w]) @ inner[:, :ng * (_INNER - 1 - first)]
+                g = np.concatenate([s.guard_values(zj, w), later]).reshape(-1, ng)
+            bad = np.flatnonzero(~(g >= -self.tol).all(axis=1))
+            return (first + bad[0]) * dt - elapsed if bad.size else None
+        return None if s.fast or not dip else self._dip(s, z, w, self.h - elapsed, z_end)
+
+    def _dip_suspects(self, s: _System, Z0: np.ndarray, Z1: np.ndarray, W: np.ndarray,
+                      T: float) -> np.ndarray:
+        """Which guards (columns) may dip below zero and come back inside steps of T s from
+        the states ``Z0`` to ``Z1`` (rows) under the inputs ``W``: those that fall at the
+        start, rise at the end, and whose cubic through the end values and rates (Hermite)
+        comes within its error bound of zero, ``T^4/384`` times the guard's fourth
+        derivative (its largest at the ends, times e: no time constant is shorter than T).
+        In a fast mode, every guard that falls and rises."""
+        nz = self.nz
+        rate_z, rate_w, rate4 = s.rates()
+        gw = W @ s.guards[:, nz:].T
+        d0, d1 = Z0 @ rate_z.T + W @ rate_w.T, Z1 @ rate_z.T + W @ rate_w.T
+        falls_rises = (d0 < 0) & (d1 > 0)
+        rows = np.flatnonzero(falls_rises.any(axis=1))
+        if not rows.size or s.fast:         # a fast mode's are looked at inner instants
+            return falls_rises
+        Z0, Z1, W, d0, d1 = Z0[rows], Z1[rows], W[rows], d0[rows], d1[rows]
+        g0, g1 = Z0 @ s.guards[:, :nz].T + gw[rows], Z1 @ s.guards[:, :nz].T + gw[rows]
+        fourth = np.maximum(np.abs((Z0 @ s.A.T + W @ s.B.T) @ rate4.T),
+                            np.abs((Z1 @ s.A.T + W @ s.B.T) @ rate4.T))
+        x = _HERMITE_AT[:, None, None]
+        cubic = ((2 * x**3 - 3 * x**2 + 1) * g0 + (x**3 - 2 * x**2 + x) * T * d0
+                 + (3 * x**2 - 2 * x**3) * g1 + (x**3 - x**2) * T * d1)
+        close = cubic.min(axis=0) < math.e * T**4 / 384 * fourth + self.tol
+        falls_rises[rows] &= close
+        return falls_rises
+
+    def _dip(self, s: _System, z: np.ndarray, w: np.ndarray, T: float,
+             z_end: np.ndarray) -> float | None:
+        """The bottom of a dip below zero of a guard that holds at both ends of [0, T]
+        (from ``z`` to ``z_end``), as time from ``z``; None if there is none. Each guard
+        that may dip (:meth:`_dip_suspects`) is followed exactly: brentq on its rate along
+        the exact solution, and its value there."""
+        rate_z, rate_w, _ = s.rates()
+        if not ((rate_z @ z + rate_w @ w < 0) & (rate_z @ z_end + rate_w @ w > 0)).any():
+            return None                         # no guard falls, then rises
+        bottom = None
+        suspects = self._dip_suspects(s, z[None], z_end[None], w[None], T)[0]
+        ends = {0.0: z, T: z_end}               # brentq starts at the ends: their states
+        for j in np.flatnonzero(suspects):
+            def rate(tau: float, j: int = j) -> float:
+                zt = ends[tau] if tau in ends else s.flow(z, w, tau)
+                return float(rate_z[j] @ zt + rate_w[j] @ w)
+
+            if not rate(0.0) < 0 < rate(T):     # rounding: no sign change after all
+                continue
+            tau = scipy.optimize.brentq(rate, 0.0, T, xtol=1e-9 * self.h)
+            if s.guard_values(s.flow(z, w, tau), w)[j] < -self.tol:
+                bottom = tau if bottom is None else min(bottom, tau)
+        return bottom
+
+    def _dips(self, s: _System, Zc: np.ndarray, rd: np.ndarray, G: np.ndarray,
+              gw: np.ndarray, upto: int, checked: np.ndarray
+              ) -> tuple[int, float | None] | None:
+        """The first step before ``upto`` of a scanned run (states ``Zc``, inputs ``rd``,
+        guards ``G + gw`` at the samples) not ``checked`` at inner instants already, inside
+        which a guard dips below zero and comes back, and the bottom of the dip
+        (:meth:`_dip`; None in a fast mode, where an inner instant shows it); None if
+        there is none."""
+        rate_z, rate_w, _ = s.rates()
+        # first (cheap, every step): the guard falls, then rises, and is within its rates
+        # times h of zero (a parabola with those end rates dips at most half that deep)
+        Dz = Zc[:upto + 1] @ rate_z.T
+        Dw = rd[:upto] @ rate_w[:, :2].T + rate_w[:, 2:] @ [s.usat, 1.0]
+        d0, d1 = Dz[:-1] + Dw, Dz[1:] + Dw
+        low = np.minimum(G[:upto], G[1:upto + 1]) + gw[:upto]
+        maybe = (d0 < 0) & (d1 > 0) & (low < self.h * np.maximum(-d0, d1) + self.tol)
+        rows = np.flatnonzero(maybe.any(axis=1) & ~checked[:upto])
+        if not rows.size:
+            return None
+        W = np.column_stack([rd[rows], np.broadcast_to([s.usat, 1.0], (rows.size, 2))])
+        suspect = self._dip_suspects(s, Zc[rows], Zc[rows + 1], W, self.h)
+        rows, W = rows[suspect.any(axis=1)], W[suspect.any(axis=1)]
+        if s.fast and rows.size:        # at the inner instants; _inside finds which
+            g = np.column_stack([Zc[rows], W]) @ s.inner
+            bad = rows[~(g.min(axis=1) >= -self.tol)]
+            return (int(bad[0]), None) if bad.size else None
+        for i, w in zip(rows, W, strict=True):
+            bottom = self._dip(s, Zc[i], w, self.h, Zc[i + 1])
+            if bottom is not None:
+                return int(i), bottom
+        return None
 
     def _slides(self, side: int, z: np.ndarray, r: float, d: float,
                 v: float | None = None) -> bool:
@@ -390,7 +403,7 @@ class _Loop:
         for _ in range(_MAX_EVENTS_PER_STEP):
             w = s.inputs(r, d)
             if inside is None and remaining < self.h:
-                inside = self._inside(s, z, w, self.h - remaining)
+                inside = self._inside(s, z, w, self.h - remaining, z_end)
             if inside is not None:
                 tau, j, z = self._crossing(s, z, w, inside, s.flow(z, w, inside))
                 inside = None
@@ -443,17 +456,23 @@ class _Loop:
                 gw = rd[k:k + L] @ s.guards[:, nz:nz + 2].T + s.guards[:, nz + 2:] @ const
                 # NaN or inf (an unstable mode run too far) count as violations
                 bad_end = ~((G[1:] + gw).min(axis=1) >= -self.tol)
+                checked = np.zeros(L, dtype=bool)
                 if s.fast:      # steps a transient may cross and leave: the inner instants
                     at = changes[np.searchsorted(changes, k):np.searchsorted(changes, k + L)] - k
                     near = np.concatenate([[0], at, at[at < L - 1] + 1])
                     inner = (Zc[near] @ s.inner[:nz] + rd[k + near] @ s.inner[nz:nz + 2]
                              + const @ s.inner[nz + 2:])
                     bad_end[near] |= ~(inner.min(axis=1) >= -self.tol)
+                    checked[near] = True
                 j_end = int(np.argmax(bad_end)) if bad_end.any() else L
+                dip = self._dips(s, Zc, rd[k:k + L], G, gw, j_end, checked)
+                j_end = j_end if dip is None else dip[0]
                 # at a sample the guards change only where r or d jumps
                 jumps = changes[np.searchsorted(changes, k + 1):
                                 np.searchsorted(changes, k + min(j_end, L - 1) + 1)] - k
                 bad_start = ~((G[jumps] + gw[jumps]).min(axis=1) >= -self.tol)
+                if mode.sliding:      # a jump moves v off the limit: classify again there
+                    bad_start |= True
                 j_start = int(jumps[np.argmax(bad_start)]) if bad_start.any() else L
                 j, at_sample = min(j_start, j_end), j_start <= j_end and j_start < L
             Z[k + 1:k + j + 1] = Zc[1:j + 1]
@@ -462,7 +481,8 @@ class _Loop:
                 k += j
                 continue
             mode_at[k + j] = mode
-            inside = self._inside(s, Zc[j], s.inputs(r[k + j], d[k + j]), 0.0)
+            inside = dip[1] if dip is not None and dip[0] == j and dip[1] is not None else \
+                self._inside(s, Zc[j], s.inputs(r[k + j], d[k + j]), 0.0, Zc[j + 1], dip=False)
             Z[k + j + 1] = self.event_step(Zc[j], mode, r[k + j], d[k + j], Zc[j + 1], inside)
             k += j + 1
         mode_at[N - 1] = self.classify(Z[N - 1], r[N - 1], d[N - 1])

@@ -113,6 +113,40 @@ def test_a_held_kick_that_leaves_and_reenters_the_limit_inside_a_step_is_followe
     np.testing.assert_allclose(res.y, radau_loop(c, t, r, ramp=False), atol=1e-9, rtol=0)
 
 
+def test_a_slow_dip_past_the_limit_between_two_samples_is_followed(model2):
+    """P control, a unit step: v = kp (1 - y) has its minimum, -kp times the overshoot, at
+    the peak of y. With u_min 1 % above that minimum and the minimum in the middle of a
+    10 ms step, v dips past the limit and comes back between two samples, in a mode with
+    no time constant shorter than the step (found by a test outside the suite: 7.9e-4 rad
+    off when the guards were checked only at the samples)."""
+    fine = ml.time_vector(0.5, 1e-5)
+    y = control.step_response(control.feedback(5.0 * model2, 1), T=fine).outputs
+    t_min, v_min = fine[np.argmax(y)], 5.0 * (1 - y.max())
+    t = np.arange(50) * (t_min / 9.5)
+    c = ml.PID(kp=5.0, tf=0.006, u_min=0.99 * v_min, u_max=100.0)
+    res = ml.simulate(model2, c, t, np.ones_like(t))
+    assert not res.saturated.any() and res.n_switches == 2       # in and out inside a step
+    np.testing.assert_allclose(res.y, radau_loop(c, t, np.ones_like(t), ramp=False),
+                               atol=1e-9, rtol=0)
+
+
+def test_a_jump_of_the_reference_ends_a_slide_along_the_limit(model2):
+    """Clamp, sliding on -15 V (kp = 1, ki = 50, the slide test of test_simulator.py); a
+    held jump of r lifts v off the limit. The loop must leave the slide there: u = v
+    inside the limits, as at every sample, and the same run whichever sample a scanned
+    run starts at (a run on a grid 20 times finer, read at the samples)."""
+    t = ml.time_vector(0.7, 1e-3)
+    c = ml.PID(kp=1.0, ki=50.0, u_min=-15, u_max=15)
+    r = ml.square(t, 1.0, 0.4)
+    r[497:527] += 0.2
+    res = ml.simulate(model2, c, t, r)
+    assert res.v[497] == pytest.approx(-14.8, abs=1e-6) and not res.saturated[497]
+    np.testing.assert_allclose(res.u, np.clip(res.v, -15, 15), atol=1e-9, rtol=0)
+    fine_t = ml.time_vector(0.7, 5e-5)
+    fine = ml.simulate(model2, c, fine_t, np.repeat(r, 20)[:fine_t.size])
+    np.testing.assert_allclose(res.y, fine.y[::20], atol=1e-9, rtol=0)
+
+
 def test_a_sharp_derivative_hits_the_limit_at_every_step_of_a_staircase_only(model2):
     t = ml.time_vector(2.0, 1e-3)
     r = ml.sine(t, 1.0, 10.0)

@@ -1,0 +1,115 @@
+"""The closed loop's modes (linear, or at a limit with the integrator running, stopped or
+sliding) and its dynamics in one mode, as :mod:`motorlib.simulator` steps them.
+
+Examples
+--------
+>>> from motorlib.modes import Mode
+>>> Mode.at(1, "slide"), Mode.UPPER_SLIDE.side, Mode.UPPER_SLIDE.sliding
+(<Mode.UPPER_SLIDE: 5>, 1, True)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+import scipy.linalg
+
+__all__ = ["Mode", "Row", "NW", "ModeSystem"]
+
+#: Inputs w = [r, d, u_sat, 1], constant over one sample step (zero-order hold).
+NW = 4
+
+
+class Mode(IntEnum):
+    """Where the loop is: linear, or at a limit with the integrator running, stopped
+    (clamp) or sliding along the limit (clamp on the boundary)."""
+
+    LINEAR = 0
+    UPPER = 1
+    LOWER = 2
+    UPPER_FROZEN = 3
+    LOWER_FROZEN = 4
+    UPPER_SLIDE = 5
+    LOWER_SLIDE = 6
+
+    @property
+    def side(self) -> int:
+        """0 linear, +1 at u_max, -1 at u_min."""
+        return _SIDE[self]
+
+    @property
+    def frozen(self) -> bool:
+        return self in (Mode.UPPER_FROZEN, Mode.LOWER_FROZEN)
+
+    @property
+    def sliding(self) -> bool:
+        return self in (Mode.UPPER_SLIDE, Mode.LOWER_SLIDE)
+
+    @staticmethod
+    def at(side: int, integrator: str = "run") -> Mode:
+        """The mode at a side (0, +1, -1) with the integrator "run", "frozen" or "slide"."""
+        return Mode.LINEAR if side == 0 else _AT[side, integrator]
+
+
+_SIDE = {mode: 0 if mode == Mode.LINEAR else 1 if mode.name.startswith("UPPER") else -1
+         for mode in Mode}
+_AT = {(side, integrator): Mode[name + suffix]
+       for side, name in ((1, "UPPER"), (-1, "LOWER"))
+       for integrator, suffix in (("run", ""), ("frozen", "_FROZEN"), ("slide", "_SLIDE"))}
+
+
+class Row(IntEnum):
+    """The loop's signals, as affine rows over ``[z, w]``."""
+
+    Y = 0     # plant output
+    U = 1     # plant voltage (after the saturation)
+    V = 2     # unsaturated controller output
+    E = 3     # error r - y
+
+
+
+@dataclass
+class ModeSystem:
+    """The loop's dynamics in one mode: z' = A z + B w; every guard >= 0 while it holds."""
+
+    mode: Mode
+    A: np.ndarray             # (nz, nz)
+    B: np.ndarray             # (nz, 4)
+    rows: np.ndarray          # (4, nz + 4): Row.Y, U, V, E
+    guards: np.ndarray        # (ng, nz + 4)
+    targets: list[Mode]       # mode entered when guard j crosses zero
+    usat: float
+    Phi: np.ndarray | None = None   # one sample step (ZOH), computed when first stepped
+    Gam: np.ndarray | None = None
+    fast: bool | None = None         # a time constant shorter than h
+    inner: np.ndarray | None = None  # [z, w] at a sample -> guards inside the step
+    _rates: tuple | None = None
+
+    def rates(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The guards' rates, over z and over w, and their third derivative over z'."""
+        if self._rates is None:
+            gz = self.guards[:, :self.A.shape[0]]
+            self._rates = (gz @ self.A, gz @ self.B, gz @ np.linalg.matrix_power(self.A, 3))
+        return self._rates
+
+    def inputs(self, r: float, d: float) -> np.ndarray:
+        return np.array([r, d, self.usat, 1.0])
+
+    def value(self, row: Row, z: np.ndarray, w: np.ndarray) -> float:
+        nz = z.size
+        return float(self.rows[row, :nz] @ z + self.rows[row, nz:] @ w)
+
+    def guard_values(self, z: np.ndarray, w: np.ndarray) -> np.ndarray:
+        nz = z.size
+        return self.guards[:, :nz] @ z + self.guards[:, nz:] @ w
+
+    def flow(self, z: np.ndarray, w: np.ndarray, tau: float) -> np.ndarray:
+        """The state after ``tau`` s in this mode with the inputs held (exact)."""
+        # z and the constant forcing B w as one autonomous system [z, 1]' = M [z, 1]
+        nz = z.size
+        M = np.zeros((nz + 1, nz + 1))
+        M[:nz, :nz], M[:nz, nz] = self.A * tau, (self.B @ w) * tau
+        E = scipy.linalg.expm(M)
+        return E[:nz, :nz] @ z + E[:nz, nz]
