@@ -409,17 +409,21 @@ def _read_hdf5(path: Path) -> list[tuple[str, Any]]:
             f"{path}: not a readable MATLAB v7.3 (HDF5) file: truncated or damaged ({err})"
         ) from None
     with f:
-        names = [k for k in f.keys() if k not in _HDF5_SKIP]
         try:
-            check_hdf5(f, names, Budget.for_file(path, path.stat().st_size))
-        except (KeyError, OSError, TypeError) as err:  # e.g. a dangling external link
-            raise ValueError(f"{path}: damaged v7.3 structure ({err})") from None
+            names = [k for k in f.keys() if k not in _HDF5_SKIP]
+        except Exception as err:  # noqa: BLE001  (h5py: RuntimeError, OSError, ...)
+            raise ValueError(f"{path}: damaged v7.3 structure ({type(err).__name__}: "
+                             f"{err})") from None
+        check_hdf5(f, names, Budget.for_file(path, path.stat().st_size))
         out = []
         for name in names:
             try:
                 value = _handle_hdf5_list(f[name], ignore_fields=["#refs#"])
-            except (OSError, KeyError, TypeError, ValueError) as err:
-                raise ValueError(f"{path}: cannot read variable {name!r} ({err})") from None
+            except MemoryError:
+                raise
+            except Exception as err:  # noqa: BLE001  (pymatreader and h5py raise many kinds)
+                raise ValueError(f"{path}: cannot read variable {name!r}: damaged or "
+                                 f"unsupported v7.3 data ({type(err).__name__}: {err})") from None
             out.append((name, value))
     return out
 

@@ -275,21 +275,37 @@ def _hdf5_children(obj: Any, budget: Budget, where: str) -> list[Any]:
     """The objects a v7.3 reader visits below ``obj``: group members and references."""
     import h5py
 
+    def damaged(err: Exception) -> ValueError:
+        return ValueError(f"{budget.path}: {where}: damaged v7.3 structure "
+                          f"({type(err).__name__}: {err})")
+
+    # h5py raises KeyError, OSError, TypeError, ValueError or RuntimeError on dangling or
+    # self-referring links, null or bad references and damaged headers
     try:
         if isinstance(obj, h5py.Group):
-            keys = [k for k in obj.keys() if k != "#refs#"]
-            budget.take_nested(len(keys), where)
-            return [obj[k] for k in keys]
-        if not isinstance(obj, h5py.Dataset) or "MATLAB_empty" in obj.attrs:
-            return []
-        size = obj.size or 0
-        budget.take_bytes(size * obj.dtype.itemsize, where)  # declared, before reading
-        if h5py.check_ref_dtype(obj.dtype) is None:
+            # the file's own #refs# is where references point; any other group's member of
+            # that name is read like the rest when the group is reached through a reference
+            keys = [k for k in obj.keys() if k != "#refs#" or obj.name != "/"]
+        else:
+            keys = None
+            empty = not isinstance(obj, h5py.Dataset) or "MATLAB_empty" in obj.attrs
+            size, itemsize = (0, 0) if empty else (obj.size or 0, obj.dtype.itemsize)
+            refs = not empty and h5py.check_ref_dtype(obj.dtype) is not None
+    except Exception as err:  # noqa: BLE001  (every failure of a damaged file, named)
+        raise damaged(err) from None
+    if keys is not None:
+        budget.take_nested(len(keys), where)
+    else:
+        budget.take_bytes(size * itemsize, where)  # declared, before reading
+        if not refs:
             return []
         budget.take_nested(size, where)
+    try:
+        if keys is not None:
+            return [obj[k] for k in keys]
         return [obj.file[ref] for ref in np.asarray(obj[()]).flat]
-    except (KeyError, OSError, TypeError) as err:  # dangling links, bad references
-        raise ValueError(f"{budget.path}: {where}: damaged v7.3 structure ({err})") from None
+    except Exception as err:  # noqa: BLE001
+        raise damaged(err) from None
 
 
 def check_hdf5(f: Any, names: list[str], budget: Budget) -> None:
@@ -316,7 +332,11 @@ def check_hdf5(f: Any, names: list[str], budget: Budget) -> None:
     total = 0
     for name in names:
         where = f"variable {name!r}"
-        root = f[name]
+        try:
+            root = f[name]
+        except Exception as err:  # noqa: BLE001  (a link to itself: RuntimeError)
+            raise ValueError(f"{budget.path}: {where}: damaged v7.3 structure "
+                             f"({type(err).__name__}: {err})") from None
         if root.id in height:
             total += visits[root.id]
             continue

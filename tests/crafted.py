@@ -169,3 +169,49 @@ def external_link_v73(path: Path, target: Path) -> Path:
         ds = g.create_dataset("data", data=np.arange(10.0).reshape(2, 5))
         ds.attrs["MATLAB_class"] = np.bytes_("double")
     return _v73(path, lambda f: f.__setitem__("_ext", h5py.ExternalLink(str(target), "/data")))
+
+
+def hidden_refs_v73(path: Path, kind: str) -> Path:
+    """A cell holding a reference to a struct whose member is named ``#refs#`` (a name only
+    the file's root may give its reference group): ``kind`` "deep" nests 3000 structs
+    there, "big" declares a 1.5 GiB compressed dataset there (no chunk written)."""
+    import h5py
+
+    def build(f):
+        g = f.create_group("#refs#").create_group("g")
+        g.attrs["MATLAB_class"] = np.bytes_("struct")
+        g.create_dataset("a", data=np.ones((1, 1))).attrs["MATLAB_class"] = np.bytes_("double")
+        hidden = g.create_group("#refs#")
+        if kind == "deep":
+            for _ in range(3000):
+                hidden = hidden.create_group("a")
+                hidden.attrs["MATLAB_class"] = np.bytes_("struct")
+        else:
+            big = hidden.create_dataset("big", shape=(2**14, 12 * 2**10), dtype="f8",
+                                        chunks=(256, 256), compression="gzip")
+            big.attrs["MATLAB_class"] = np.bytes_("double")
+        cell = f.create_dataset("c", data=np.array([[g.ref]], dtype=h5py.ref_dtype))
+        cell.attrs["MATLAB_class"] = np.bytes_("cell")
+    return _v73(path, build)
+
+
+def odd_v73(path: Path, kind: str) -> Path:
+    """v7.3 files h5py or pymatreader fail on with other errors than ValueError: a 3-D char
+    array (MATLAB writes them; pymatreader does not read them), a char code past Unicode,
+    a numeric MATLAB_class attribute, a soft link to itself, a null reference in a cell."""
+    import h5py
+
+    def build(f):
+        if kind == "self link":
+            f["a"] = h5py.SoftLink("/a")
+            return
+        data = {"3-D char": np.full((2, 2, 2), 65, np.uint16),
+                "char code 2**40": np.array([[2**40]], np.uint64),
+                "numeric class": np.ones((2, 3))}.get(kind)
+        if kind == "null reference":
+            ds = f.create_dataset("c", shape=(1, 2), dtype=h5py.ref_dtype)
+        else:
+            ds = f.create_dataset("c", data=data)
+        ds.attrs["MATLAB_class"] = (np.int64(7) if kind == "numeric class" else
+                                    np.bytes_("cell" if kind == "null reference" else "char"))
+    return _v73(path, build)

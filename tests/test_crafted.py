@@ -40,6 +40,18 @@ CASES = {  # generator, what the message must say
                                 "MAX_NESTED_VALUES"),
     "reference cycle v7.3": (lambda p: crafted.cell_chain_v73(p, 5, cycle=True), "cycle"),
     "8 TB dataset v7.3": (crafted.huge_dataset_v73, "MAX_INFLATED_BYTES"),
+    # found by attacks outside the suite: a member named #refs# below the root was skipped
+    # by the limits but read by pymatreader (1.7 GB read; RecursionError)
+    "structs nested under #refs# v7.3": (lambda p: crafted.hidden_refs_v73(p, "deep"),
+                                         "MAX_NESTING = 100"),
+    "1.5 GiB under #refs# v7.3": (lambda p: crafted.hidden_refs_v73(p, "big"),
+                                  "MAX_INFLATED_BYTES"),
+    # ... and other exceptions than ValueError, which stopped a matfix batch
+    "3-D char v7.3": (lambda p: crafted.odd_v73(p, "3-D char"), "RuntimeError"),
+    "char code 2**40 v7.3": (lambda p: crafted.odd_v73(p, "char code 2**40"), "OverflowError"),
+    "numeric MATLAB_class v7.3": (lambda p: crafted.odd_v73(p, "numeric class"), "v7.3"),
+    "soft link to itself v7.3": (lambda p: crafted.odd_v73(p, "self link"), "damaged v7.3"),
+    "null reference v7.3": (lambda p: crafted.odd_v73(p, "null reference"), "damaged v7.3"),
 }
 
 
@@ -87,6 +99,16 @@ def test_truncated_and_garbled_compressed_variables(tmp_path):
         (tmp_path / name).write_bytes(data)
         with pytest.raises(ValueError, match=name):
             ml.load_experiment(tmp_path / name)
+
+
+def test_a_matfix_batch_goes_on_past_a_file_the_readers_fail_on(tmp_path):
+    src = tmp_path / "runs"
+    src.mkdir()
+    crafted.odd_v73(src / "a_3d_char.mat", "3-D char")
+    scipy.io.savemat(src / "b_ok.mat", {"v": np.ones((3, 2))})
+    report = ml.repair_files([src], out=tmp_path / "out", progress=False)
+    assert [r.status for r in report] == ["failed", "already fine"]
+    assert "a_3d_char.mat" in report[0].reason and (tmp_path / "out" / "b_ok.mat").exists()
 
 
 def test_dangling_external_link_is_a_named_error(tmp_path):
