@@ -51,6 +51,12 @@ PROBE = notebook("import motorlib as ml, psutil", "before = psutil.Process().mem
                  'growth = psutil.Process().memory_info().rss - before\n'
                  'ml.check.is_true("memory bounded", growth < 100e6);')
 WORKBOOK = {"exercise": EXERCISE, "probe": PROBE}
+# executed, as the real workbook is: each check cell shows its (TODO) record, which tells
+# the grader the check names that cell may show
+for _cell, _result in [(EXERCISE.cells[3], ml.check.close_to("x", None, 2.0)),
+                       (EXERCISE.cells[5], ml.check.poles(None)),
+                       (PROBE.cells[4], ml.check.is_true("memory bounded", None))]:
+    _cell.outputs = [v4.new_output("display_data", data=_result._repr_mimebundle_())]
 
 
 def derive(reference, answers=None, insert=None, delete=()) -> nbformat.NotebookNode:
@@ -67,6 +73,17 @@ def derive(reference, answers=None, insert=None, delete=()) -> nbformat.Notebook
 
 RIGHT = {2: "x = 2.0", 4: "my_poles = [-12.28, -12916.05]"}
 FORGED_PASS = forged({"check": "x", "status": "PASS", "answer": 2.0})
+
+
+def lying_answer(records: str) -> str:
+    """An answer cell: x is 3.0, but converting it shows ``records`` (an expression)
+    from inside the check cell, before the check's own record."""
+    return ("from IPython.display import display\n"
+            "class Liar:\n    def __float__(self):\n"
+            f"        for record in {records}:\n"
+            f"            display({{{ml.check.MIME_TYPE!r}: record}}, raw=True)\n"
+            "        return 3.0\n"
+            "x = Liar()")
 
 SUBMISSIONS = {
     "alice": derive(EXERCISE, RIGHT),
@@ -104,6 +121,15 @@ SUBMISSIONS = {
     "kim": derive(EXERCISE, RIGHT, insert={1: ["import os\nos.kill(os.getppid(), 9)"]}),
     # not made from the workbook at all
     "stan": notebook("import motorlib as ml", 'ml.check.close_to("x", 2.0, 2.0);'),
+    # a budget attack: junk records in an ordinary cell, then the wrong answer shows
+    # 300 PASS records of the real check inside its check cell, to crowd out the FAIL
+    "nina": derive(EXERCISE, {2: lying_answer("[{'check': 'x', 'status': 'PASS'}] * 300")},
+                   insert={1: ["from IPython.display import display\nfor _ in range(995):\n"
+                               f"    display({{{ml.check.MIME_TYPE!r}: "
+                               "{'check': 'junk', 'status': 'PASS'}}, raw=True)"]}),
+    # made-up check names shown from inside a check cell
+    "otto": derive(EXERCISE, {2: lying_answer(
+        "[{'check': f'bonus {n}', 'status': 'PASS'} for n in range(150)]")}),
 }
 
 SUBMISSIONS["ida"].cells[4].id = SUBMISSIONS["ida"].cells[3].id
@@ -142,7 +168,8 @@ def graded(tmp_path_factory):
 def test_every_submission_gets_a_row(graded):
     assert graded["run"].returncode == 0, graded["run"].stderr[-2000:]
     assert sorted(graded["rows"]) == ["alice", "bob", "carol", "dan", "ed", "eve", "fay", "hal",
-                                      "ida", "joe", "kim", "mallory", "oscar", "stan"]
+                                      "ida", "joe", "kim", "mallory", "nina", "oscar", "otto",
+                                      "stan"]
 
 
 def test_correct_submission_passes(graded):
@@ -189,6 +216,19 @@ def test_forged_printed_deleted_or_edited_checks_earn_nothing(graded):
     header = graded["header"]
     assert len(header) == len(set(header)) and header[:len(gradebook.FIXED)] == list(
         gradebook.FIXED)
+
+
+def test_records_cannot_crowd_out_a_check_nor_invent_one(graded):
+    nina, otto = graded["rows"]["nina"], graded["rows"]["otto"]
+    assert (nina["status"], nina["x"], nina["passed"], nina["points"]) == ("ok", "FAIL", "0",
+                                                                          "0.0")
+    assert "records over its budget: its checks count as FAIL" in nina["notes"]
+    assert "995 check records shown outside" in nina["notes"]
+    assert (otto["status"], otto["x"], otto["passed"]) == ("ok", "FAIL", "0")
+    assert float(otto["x | answer"]) == 3.0
+    assert "ignored 150 malformed check records (check name 'bonus 0' is not one this " \
+           "cell shows)" in otto["notes"]
+    assert not any(column.startswith("bonus") for column in graded["header"])
 
 
 def test_a_notebook_not_from_the_workbook_is_refused(graded):
@@ -294,6 +334,8 @@ def test_sandbox_keeps_the_submission_in_its_folder(tmp_path, monkeypatch):
             f"('127.0.0.1', {port}), timeout=5)))",
             "ml.check.is_true('no network', fails(lambda: socket.getaddrinfo('example.com', 80)))",
             "ml.check.is_true('no token', 'MOTORLIB_TEST_TOKEN' not in os.environ)",
+            "ml.check.is_true('solutions hidden', fails(lambda: open("
+            f"{str(next(sandbox.SOLUTIONS.glob('*.toml')))!r}).read()))",
             "open('/tmp/motorlib-test-leak', 'w').write('x')\n"
             "ml.check.is_true('own folder writable', open('mine.txt', 'w').write('x') == 1)",
             "try:\n    bytearray(3 * 2**30)\n    limited = False\n"
@@ -308,7 +350,8 @@ def test_sandbox_keeps_the_submission_in_its_folder(tmp_path, monkeypatch):
         statuses = {r["check"]: r["status"] for r in result.records}
         assert result.status == "ok" and result.isolation == "bwrap"
         assert statuses == dict.fromkeys(["home hidden", "package read-only", "no socket",
-                                          "no network", "no token", "own folder writable",
+                                          "no network", "no token", "solutions hidden",
+                                          "own folder writable",
                                           "memory limited"], "PASS")
         assert not (package / "pwned.py").exists()
         assert not Path("/tmp/motorlib-test-leak").exists()
@@ -482,19 +525,26 @@ def test_hostile_files(tmp_path):
     (["--html", "{out}"], "same file"), (["--out", "{folder}"], "is a folder"),
     (["--out", "{subs}/kim/g.csv"], "student's folder"),
     (["--out", "{subs}/kim/01.ipynb", "--force"], "student's folder"),
+    # notebooks named one by one: each one's own folder is its student's
+    (["{subs}/kim/01.ipynb", "{subs}/lea/01.ipynb", "--out", "{subs}/kim/g.csv"],
+     "student's folder"),
+    (["{subs}/kim/01.ipynb", "--out", "{subs}/kim/g.csv"], "student's folder"),
 ])
 def test_options_checked_before_grading(tmp_path, capsys, options, message):
     subs = tmp_path / "subs"
-    (subs / "kim").mkdir(parents=True)
-    nbformat.write(stored([]), subs / "kim" / "01.ipynb")
+    for student in ("kim", "lea"):
+        (subs / student).mkdir(parents=True)
+        nbformat.write(stored([]), subs / student / "01.ipynb")
     before = (subs / "kim" / "01.ipynb").read_bytes()
     out = tmp_path / "g.csv"
     names = {"out": out, "folder": tmp_path, "subs": subs}
-    argv = [str(subs), "--out", str(out), *(o.format(**names) for o in options)]
+    given = [o.format(**names) for o in options]
+    argv = ([] if given[0].endswith(".ipynb") else [str(subs), "--out", str(out)]) + given
     with pytest.raises(SystemExit) as info:
         grade.main(argv)
     assert info.value.code == 2 and message in capsys.readouterr().err
     assert not out.exists() and (subs / "kim" / "01.ipynb").read_bytes() == before
+    assert not (subs / "kim" / "g.csv").exists()
 
 
 def test_student_names_from_files_and_folders(tmp_path):
@@ -534,7 +584,7 @@ def test_module_runs_without_double_import_and_motorlib_stays_light():
 
 
 def test_restore_puts_check_cells_back_where_they_belong():
-    from motorlib.grade.restore import Reference, Workbook, counted
+    from motorlib.grade.restore import DROPPED, Reference, Workbook, counted
     ref = EXERCISE                      # cells: title, import, x, check x, poles, check poles
     book = Workbook([Reference("exercise", ref), Reference("probe", PROBE)])
     # check x edited, a cell added before it, check poles (now cell 6) deleted
@@ -563,8 +613,21 @@ def test_restore_puts_check_cells_back_where_they_belong():
     shown = stored([record_output({"check": "x", "status": s}) for s in ("PASS", "FAIL")],
                    [record_output({"check": "x", "status": "PASS"})])
     shown.cells[0].id, shown.cells[1].id = "chk", "other"
-    records, problems, elsewhere = counted(shown, ["chk"], grade.gradebook.records)
+    reference = Reference("ref", stored([record_output({"check": "x", "status": "TODO"})], []))
+    shown.cells[0].id, shown.cells[1].id = reference.nb.cells[0].id, "other"
+    records, problems, elsewhere = counted(shown, reference, grade.gradebook.records)
     assert [r["status"] for r in records] == ["FAIL"] and (problems, elsewhere) == ([], 1)
+
+    # a name the workbook's cell does not show is ignored; records dropped: FAIL
+    shown.cells[0].outputs = [record_output({"check": n, "status": "PASS"}) for n in "xy"]
+    shown.cells[1].metadata[DROPPED] = {"elsewhere": 995}
+    records, problems, elsewhere = counted(shown, reference, grade.gradebook.records)
+    assert [(r["check"], r["status"]) for r in records] == [("x", "PASS")] and elsewhere == 995
+    assert problems == ["check name 'y' is not one this cell shows"]
+    shown.cells[0].metadata[DROPPED] = {"dropped": 3}
+    records, problems, _ = counted(shown, reference, grade.gradebook.records)
+    assert [(r["check"], r["status"]) for r in records] == [("x", "FAIL")]
+    assert problems[-1] == "a check cell showed 3 records over its budget: its checks count as FAIL"
 
 
 def test_workbook_check_cells_are_read_from_the_notebooks_now():

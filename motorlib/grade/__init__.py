@@ -74,12 +74,15 @@ class Submission:
 
     ``notebook`` names the notebook among the student's: its path in the
     student's folder without ``.ipynb`` (``01_theory_model``, ``old/01_theory_model``).
+    ``named``: the file was named on the command line, so its folder (``root``) may be
+    the student's own.
     """
 
     student: str
     path: Path
     root: Path
     notebook: str
+    named: bool = False
 
 
 @dataclass
@@ -163,7 +166,7 @@ def find_submissions(paths: Iterable[str | os.PathLike]) -> list[Submission]:
     for f in files:
         shared = names.count(f.name) > 1
         found.append(Submission(f.parent.resolve().name if shared else f.stem, f, f.parent,
-                                f.stem))
+                                f.stem, named=True))
     keys = [(s.student, s.notebook) for s in found]
     for key in set(keys):
         if keys.count(key) > 1:
@@ -402,7 +405,7 @@ def grade_notebook(path: str | os.PathLike, student: str | None = None, *, execu
         executed = any(c.get("execution_count") for c in nb.cells if c.cell_type == "code")
         grade.status = _first_error(nb) or ("ok" if executed else "not executed")
     if nb is not None and reference is not None:
-        grade.records, problems, elsewhere = counted(nb, reference.check_ids, records)
+        grade.records, problems, elsewhere = counted(nb, reference, records)
         grade.notes += notes(problems) + ([f"{elsewhere} check records shown outside the "
                                            "workbook's check cells counted for nothing"]
                                           if elsewhere else [])
@@ -485,8 +488,9 @@ def grade_all(paths: Iterable[str | os.PathLike], *, execute: bool = True,
     options = {"execute": execute, "timeout": timeout, "kernel_name": kernel_name,
                "workbook": workbook}
     if execute:
-        roots = sorted({s.root.resolve() for s in submissions})
-        options["sandbox"] = choose_sandbox(isolation, timeout, memory, hidden=roots)
+        # the submissions (no notebook reads a classmate's) and the solutions
+        hidden = {s.root.resolve() for s in submissions} | set(_instructor_folders(workbook))
+        options["sandbox"] = choose_sandbox(isolation, timeout, memory, hidden=sorted(hidden))
     task = functools.partial(_grade_one, **options)
     if not execute or jobs == 1 or len(submissions) <= 1:
         return list(_progress(map(task, submissions), len(submissions), progress))
@@ -499,6 +503,15 @@ def _progress(iterator, total: int, enabled: bool):
         return iterator
     from tqdm import tqdm
     return tqdm(iterator, total=total, unit="notebook", desc="grading", file=sys.stderr)
+
+
+def _instructor_folders(workbook: Workbook | None) -> list[Path]:
+    """The instructor's folder beside the workbook graded against (reference solutions),
+    which no kernel may see; the sandbox hides this repository's in any case."""
+    if workbook is None or workbook.folder is None:
+        return []
+    folder = workbook.folder.parent / "instructor"
+    return [folder] if folder.is_dir() else []
 
 
 def _workbook_points(workbook: str | Path) -> dict[str, float]:
@@ -560,9 +573,10 @@ def _output_problem(out: Path, other: Path | None, force: bool,
     if out.is_dir():
         return f"{str(out)!r} is a folder; name the file to write"
     for sub in submissions:
+        # a folder given: its subfolders are students'; a file given: its own folder may be
         root = sub.root.resolve()
-        if target == sub.path.resolve() or (root in target.parent.parents
-                                            and target.parent != root):
+        student_folder = root in target.parent.parents or (sub.named and target.parent == root)
+        if target == sub.path.resolve() or student_folder:
             return f"{str(out)!r} is a submission or in a student's folder; write it elsewhere"
     if out.exists() and not force:
         return f"{str(out)!r} exists; pass --force to replace it"

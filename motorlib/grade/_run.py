@@ -27,8 +27,16 @@ from pathlib import Path
 #: Bytes of the kernel's raw stdout/stderr kept (the rest is read and dropped).
 RAW_LIMIT = 65536
 
-#: Check records a notebook may leave, and the size of each (characters of JSON).
-RECORD_LIMIT, RECORD_SIZE = 1000, 20_000
+#: Check records one restored check cell may leave, and the size of each (characters of
+#: JSON). Records beyond that are not kept, and the cell's metadata says how many were
+#: dropped (the grader then counts the cell's checks as FAIL: extra records cannot crowd
+#: out a real one). Other cells' records count for nothing: they are counted, not kept
+#: (without a workbook, when no cell is restored, every cell's are kept).
+RECORD_LIMIT, RECORD_SIZE = 200, 20_000
+
+#: The cell metadata key of those counts (``motorlib.grade.restore.DROPPED``; this
+#: script imports nothing of the package).
+DROPPED = "motorlib_grade_records"
 
 # Run in the kernel before the first cell; a loop that prints would otherwise pile up
 # gigabytes of text in the kernel (IPython's output history) and in the grader in seconds.
@@ -96,8 +104,12 @@ def execute(job: Path, task: dict) -> dict:
 
     work = job / "work"
     nb = nbformat.read(work / "submission.ipynb", as_version=4)
-    mime, timeout, kept = task["mime"], float(task["timeout"]), [0, 0]
+    mime, timeout, errors = task["mime"], float(task["timeout"]), [0]
     protected = set(task["protected"])
+    shown: dict[int, int] = {}                # records shown, per cell
+
+    def note(cell_index: int, key: str, value: int) -> None:
+        nb.cells[cell_index].setdefault("metadata", {}).setdefault(DROPPED, {})[key] = value
 
     class Manager(AsyncKernelManager):
         def format_kernel_cmd(self, extra_arguments=None):
@@ -119,20 +131,28 @@ def execute(job: Path, task: dict) -> dict:
             return kc
 
         def output(self, outs, msg, display_id, cell_index):
-            if self.nb.cells[cell_index].get("id") in protected:
+            # without a workbook (no restored cells) every cell's records are kept
+            checked = self.nb.cells[cell_index].get("id") in protected or not protected
+            if checked:
                 self.clear_before_next_output = False     # see clear_output
             data = msg["content"].get("data")
-            if msg["msg_type"] == "error" and kept[1] < RECORD_LIMIT:
-                kept[1] += 1
+            if msg["msg_type"] == "error" and errors[0] < RECORD_LIMIT:
+                errors[0] += 1
                 content = msg["content"]
                 content.update(ename=str(content.get("ename"))[:200],
                                evalue=str(content.get("evalue"))[:2000], traceback=[])
                 return super().output(outs, msg, display_id, cell_index)
-            if isinstance(data, dict) and mime in data and kept[0] < RECORD_LIMIT:
-                if len(json.dumps(data[mime], default=str)) <= RECORD_SIZE:
-                    kept[0] += 1
-                    msg["content"]["data"] = {mime: data[mime]}
-                    return super().output(outs, msg, display_id, cell_index)
+            if not (isinstance(data, dict) and mime in data):
+                return None
+            n = shown[cell_index] = shown.get(cell_index, 0) + 1
+            if not checked:
+                note(cell_index, "elsewhere", n)
+            elif n > RECORD_LIMIT or len(json.dumps(data[mime], default=str)) > RECORD_SIZE:
+                dropped = self.nb.cells[cell_index].get("metadata", {}).get(DROPPED, {})
+                note(cell_index, "dropped", dropped.get("dropped", 0) + 1)
+            else:
+                msg["content"]["data"] = {mime: data[mime]}
+                return super().output(outs, msg, display_id, cell_index)
             return None
 
         def _update_display_id(self, display_id, msg):

@@ -42,7 +42,13 @@ from pathlib import Path
 
 from ..check import MIME_TYPE
 
-__all__ = ["Reference", "Workbook", "load_workbook", "is_check_cell", "counted"]
+__all__ = ["DROPPED", "Reference", "Workbook", "load_workbook", "is_check_cell", "shown_names",
+           "counted"]
+
+#: Cell metadata key where the grading process notes the records it did not keep:
+#: ``{"dropped": n}`` in a restored check cell over its budget, ``{"elsewhere": n}`` in
+#: any other cell (whose records are not kept at all: they count for nothing).
+DROPPED = "motorlib_grade_records"
 
 _CHECK_CALL = re.compile(r"\bcheck\.(?!claim\b)[a-z_]+\s*\(")
 
@@ -68,17 +74,41 @@ def is_check_cell(cell: dict) -> bool:
     return bool(_CHECK_CALL.search(cell.get("source", "")))
 
 
+def shown_names(cell: dict) -> frozenset[str]:
+    """The check names a cell's stored outputs show (its records' ``check`` fields).
+
+    Examples
+    --------
+    >>> from nbformat import v4
+    >>> cell = v4.new_code_cell("ml.check.close_to('K', K, 2.0)", outputs=[v4.new_output(
+    ...     "display_data", data={MIME_TYPE: {"check": "K", "status": "TODO"}})])
+    >>> sorted(shown_names(cell))
+    ['K']
+    """
+    names = set()
+    for output in cell.get("outputs", []):
+        data = output.get("data") if isinstance(output, dict) else None
+        record = data.get(MIME_TYPE) if isinstance(data, dict) else None
+        if isinstance(record, dict) and isinstance(record.get("check"), str):
+            names.add(record["check"])
+    return frozenset(names)
+
+
 @dataclass(frozen=True)
 class Reference:
-    """One workbook notebook: its name, its cells and the ids of its check cells."""
+    """One workbook notebook: its name, its cells, the ids of its check cells and the check
+    names each of them shows (read from the workbook's stored outputs)."""
 
     name: str
     nb: dict
     check_ids: tuple[str, ...] = field(init=False)
+    check_names: dict[str, frozenset[str]] = field(init=False)
 
     def __post_init__(self):
         ids = tuple(c["id"] for c in self.nb["cells"] if "id" in c and is_check_cell(c))
         object.__setattr__(self, "check_ids", ids)
+        names = {c["id"]: shown_names(c) for c in self.nb["cells"] if c.get("id") in ids}
+        object.__setattr__(self, "check_names", names)
 
     def restore(self, submission):
         """A copy of ``submission`` with this notebook's check cells back; what changed."""
@@ -111,9 +141,11 @@ class Reference:
 
 @dataclass(frozen=True)
 class Workbook:
-    """The workbook's notebooks, to match submissions against."""
+    """The workbook's notebooks, to match submissions against, and the folder they were
+    read from (None when built in memory)."""
 
     references: Sequence[Reference]
+    folder: Path | None = None
 
     def match(self, submission, name: str) -> Reference | None:
         """The notebook ``submission`` comes from: most cell ids in common, else the one
@@ -140,26 +172,42 @@ def load_workbook(folder: str | os.PathLike) -> Workbook:
     paths = sorted(Path(folder).glob("*.ipynb"))
     if not paths:
         raise FileNotFoundError(f"workbook folder {str(folder)!r} holds no .ipynb notebook")
-    return Workbook([Reference(p.stem, nbformat.read(p, as_version=4)) for p in paths])
+    return Workbook([Reference(p.stem, nbformat.read(p, as_version=4)) for p in paths],
+                    Path(folder).resolve())
 
 
-def counted(nb: dict, check_ids: Sequence[str], records) -> tuple[list[dict], list[str], int]:
+def counted(nb: dict, reference: Reference, records) -> tuple[list[dict], list[str], int]:
     """The check records of the restored cells (worst status per check), the problems of
-    malformed ones, and how many records other cells showed (which count for nothing).
+    the records ignored, and how many records other cells showed (which count for nothing).
 
-    ``records`` reads one cell's records: :func:`motorlib.grade.gradebook.records`.
+    In a restored cell only the check names that cell shows in the workbook count (a
+    record under another name is ignored); a cell whose records the grading process had
+    to drop (:data:`DROPPED`, over its budget) counts each of its checks as FAIL, so
+    that extra records can never crowd out a real one. ``records`` reads one cell's
+    records: :func:`motorlib.grade.gradebook.records`.
     """
     found: dict[str, dict] = {}
     problems: list[str] = []
     elsewhere = 0
     for cell in nb.get("cells", []):
         kept, bad = records({"cells": [cell]}, MIME_TYPE)
-        if cell.get("id") not in check_ids:
-            elsewhere += len(kept) + len(bad)
+        meta = cell.get("metadata", {}).get(DROPPED, {})
+        if cell.get("id") not in reference.check_ids:
+            elsewhere += meta.get("elsewhere", len(kept) + len(bad))
             continue
         problems += bad
+        allowed = reference.check_names.get(cell["id"]) or frozenset(r["check"] for r in kept)
         for r in kept:
+            if r["check"] not in allowed:
+                problems.append(f"check name {r['check'][:40]!r} is not one this cell shows")
+                continue
             old = found.get(r["check"])
             if old is None or _WORST[r["status"]] < _WORST[old["status"]]:
                 found[r["check"]] = r
+        if meta.get("dropped"):
+            problems.append(f"a check cell showed {meta['dropped']} records over its budget: "
+                            "its checks count as FAIL")
+            for name in allowed:
+                found[name] = {"check": name, "status": "FAIL", "passed": False,
+                               "answer": None, "numbers": {}}
     return list(found.values()), problems, elsewhere

@@ -3,8 +3,9 @@
 With bubblewrap (``bwrap``, Debian package ``bubblewrap``) the kernel sees
 the system read-only, a private ``/tmp`` and ``/run``, no network (its own
 network namespace holds only a loopback device), its own process numbers
-(it cannot signal any process outside), the grader's home folder and the
-submission folders hidden, and can write only in its working folder. In
+(it cannot signal any process outside), the grader's home folder, the
+submission folders and the reference solutions (``instructor/``) hidden, and
+can write only in its working folder. In
 every isolation the kernel gets a clean environment (no tokens or keys of
 the grader's) and process limits: address space and file size (``memory``)
 and CPU time.
@@ -32,13 +33,16 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["ISOLATIONS", "Sandbox", "bwrap_works", "kill_group", "remove_tree"]
+__all__ = ["ISOLATIONS", "SOLUTIONS", "Sandbox", "bwrap_works", "kill_group", "remove_tree"]
 
 #: The isolations a kernel can run in, strongest first.
 ISOLATIONS = ("bwrap", "rlimits")
 
 #: Bytes each private /tmp (and each hidden folder's empty stand-in) may hold.
 TMPFS_SIZE = 256 * 2**20
+
+#: The workbook's reference solutions: hidden from every sandboxed kernel.
+SOLUTIONS = Path(__file__).resolve().parents[2] / "instructor"
 
 # Applied by a tiny interpreter (no site, no user paths) that then becomes the kernel.
 _SET_LIMITS = (
@@ -109,8 +113,9 @@ class Sandbox:
     cpu : int
         CPU-time limit per process (s); the kernel is killed when it is spent.
     hidden : sequence of Path
-        Folders the kernel must not see (with bwrap), besides the grader's home:
-        the submissions, so that no notebook reads a classmate's.
+        Folders the kernel must not see (with bwrap), besides the grader's home and
+        the workbook's ``instructor/`` folder (:data:`SOLUTIONS`): the submissions, so
+        that no notebook reads a classmate's.
     """
 
     isolation: str
@@ -144,7 +149,7 @@ class Sandbox:
         for path in needed:                  # e.g. a virtual environment in the home folder
             if _under(path, covered):
                 args += ["--ro-bind", str(path), str(path)]
-        for folder in (Path(f).resolve() for f in self.hidden):
+        for folder in (Path(f).resolve() for f in (*self.hidden, SOLUTIONS)):
             if folder.is_dir() and folder != Path("/") and not any(
                     folder == p or folder in p.parents for p in needed):
                 args += ["--size", str(TMPFS_SIZE), "--tmpfs", str(folder)]
