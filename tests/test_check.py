@@ -52,9 +52,40 @@ def test_poles_pass_in_any_order(capsys):
     assert ml.check.poles([slow, fast]).passed
     assert ml.check.poles((fast * 1.01, slow)).passed
     assert ml.check.poles(np.array([0.0, fast, slow]), model="position").passed
-    weighted = ml.DCMCT.with_(J_added=1e-5)
-    assert ml.check.poles(model1_poles(weighted), weighted).passed
-    assert not ml.check.poles([slow, fast], weighted).passed
+    qube = ml.QUBE_SERVO_2            # another of the workbook's rigs: its own poles
+    assert ml.check.poles(np.roots([qube.J_total * qube.L, qube.J_total * qube.R + qube.b * qube.L,
+                                    qube.b * qube.R + qube.K**2]), qube).passed
+    assert not ml.check.poles([slow, fast], qube).passed
+
+
+# every check that takes the rig: (check, a correct answer for the rig, its name)
+RIG_CHECKS = [
+    (ml.check.poles, lambda p: np.roots([p.J_total * p.L, p.J_total * p.R + p.b * p.L,
+                                          p.b * p.R + p.K**2])),
+    (ml.check.electrical_time_constant, lambda p: p.L / p.R),
+    (ml.check.steady_speed, lambda p: 2.0 * p.dc_gain),
+]
+
+
+@pytest.mark.parametrize("check, right", RIG_CHECKS)
+@pytest.mark.filterwarnings("ignore:L = .* puts the electrical pole")
+def test_a_rig_of_the_students_own_never_sets_the_answer(capsys, check, right):
+    """The reference comes from the rig passed, so only the workbook's rigs are accepted:
+    a student who rewrites RIG to fit a wrong answer gets a FAIL that says why."""
+    for rig in (ml.DCMCT, ml.QUBE_SERVO_2, ml.QUBE_SERVO_3):
+        assert check(right(rig), params=rig).passed
+    made_up = ml.DCMCT.with_(L=ml.DCMCT.R * 1.0)        # tau_e = L/R = 1 s, say
+    result = check(right(made_up), params=made_up)
+    assert result.status == "FAIL" and "not one of the workbook's" in result.message
+    assert not check(right(ml.DCMCT.with_(J_added=1e-5)), params=ml.DCMCT.with_(J_added=1e-5)
+                     ).passed
+    for name in ("two_brass_time_constant", "fast_pole_lag", "critical_gain_slipped"):
+        assert "not one of the workbook's" in getattr(ml.check, name)(1.0, params=made_up).message
+    import sympy as sp
+    s, J, b, K, R, L = sp.symbols("s J b K R L")
+    G = K / ((J * s + b) * (L * s + R) + K**2)
+    assert ml.check.derived_transfer_functions(G, G / s, params=ml.QUBE_SERVO_3).passed
+    assert not ml.check.derived_transfer_functions(G, G / s, params=made_up).passed
 
 
 def test_poles_hints_teach_without_the_answer(capsys):

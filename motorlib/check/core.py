@@ -113,6 +113,30 @@ def emit(result: CheckResult) -> CheckResult:
     return result
 
 
+def foreign_rig(label: str, params: MotorParams) -> CheckResult | None:
+    """A FAIL (shown) when ``params`` is not one of the workbook's rigs, else None.
+
+    A check computes its reference from the rig it is given, so a rig of the student's
+    own making (``RIG.with_(L=...)``) would set its own answer: only the profiles
+    ``ml.DCMCT``, ``ml.QUBE_SERVO_2`` and ``ml.QUBE_SERVO_3``, unchanged, are accepted.
+
+    Examples
+    --------
+    >>> import motorlib as ml
+    >>> foreign_rig("tau", ml.QUBE_SERVO_2) is None
+    True
+    >>> _ = foreign_rig("tau", ml.DCMCT.with_(L=1.0))   # doctest: +ELLIPSIS
+    FAIL tau: the rig given as params is not one of the workbook's ...
+    """
+    from ..params import PROFILES
+
+    if any(params == motor for motor, _ in PROFILES.values()):
+        return None
+    return emit(CheckResult(label, "FAIL", f"FAIL {label}: the rig given as params is not one of "
+                             "the workbook's (ml.DCMCT, ml.QUBE_SERVO_2 or ml.QUBE_SERVO_3, "
+                             "unchanged). Set RIG to one of them and run the notebook again."))
+
+
 def unit_slip(value: float, expected: float) -> str:
     """A note when the answer is off by a clean power of ten (a unit slip)."""
     if not (math.isfinite(value) and value and expected) or (value > 0) != (expected > 0):
@@ -218,6 +242,8 @@ J L s^2 + (J R + b L) s + (b R + K^2), with every value in SI units.
     if not (rtol > 0 and atol >= 0):
         raise ValueError(f"poles: rtol must be > 0 and atol >= 0, got {rtol!r}, {atol!r}")
     label = label or f"poles of Model 1 ({model})"
+    if (wrong_rig := foreign_rig(label, params)) is not None:
+        return wrong_rig
     den = "J L s^2 + (J R + b L) s + (b R + K^2)" + (" times s" if model == "position" else "")
     hint = f" Hint: the poles are the roots of the denominator {den}, with every value in SI units."
     if my_poles is None:

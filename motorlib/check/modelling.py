@@ -13,7 +13,7 @@ import numpy as np
 from ..identify import first_order_response, fit_first_order
 from ..models import pole_summary, position_tf, velocity_tf
 from ..params import DCMCT, MotorParams, weight_inertia
-from .core import CheckResult, close_to, emit, lab_fit, unit_slip
+from .core import CheckResult, close_to, emit, foreign_rig, lab_fit, unit_slip
 
 __all__ = ["electrical_time_constant", "two_brass_time_constant", "steady_speed",
            "bump_test_time_constant", "gain_at_four_volts", "fast_pole_lag",
@@ -34,7 +34,10 @@ def electrical_time_constant(tau_e: float | None, params: MotorParams = DCMCT) -
     >>> _ = electrical_time_constant(0.82e-3 / 10.6)
     PASS electrical time constant L/R (s)
     """
-    return close_to("electrical time constant L/R (s)", tau_e, params.L / params.R,
+    label = "electrical time constant L/R (s)"
+    if (wrong_rig := foreign_rig(label, params)) is not None:
+        return wrong_rig
+    return close_to(label, tau_e, params.L / params.R,
                     hint="divide the inductance, in henry, by the resistance, in ohm")
 
 
@@ -53,10 +56,13 @@ def two_brass_time_constant(tau: float | None, params: MotorParams = DCMCT) -> C
     >>> _ = two_brass_time_constant(0.1405)
     PASS dominant time constant with two brass weights (s)
     """
+    label = "dominant time constant with two brass weights (s)"
+    if (wrong_rig := foreign_rig(label, params)) is not None:
+        return wrong_rig
     weighted = params.with_(J_added=params.J_added + 2 * weight_inertia(BRASS_MASS,
                                                                           WEIGHT_RADIUS))
     expected = -1 / pole_summary(velocity_tf(weighted)).dominant.real
-    return close_to("dominant time constant with two brass weights (s)", tau, expected,
+    return close_to(label, tau, expected,
                     rtol=0.01, hint="add 2 m r^2 to the inertia; the dominant pole is the "
                     "slowest one, and tau = -1 / pole")
 
@@ -70,7 +76,10 @@ def steady_speed(omega: float | None, volts: float = 2.0,
     >>> _ = steady_speed(34.98)
     PASS steady speed under 2 V (rad/s)
     """
-    return close_to(f"steady speed under {volts:g} V (rad/s)", omega, volts * params.dc_gain,
+    label = f"steady speed under {volts:g} V (rad/s)"
+    if (wrong_rig := foreign_rig(label, params)) is not None:
+        return wrong_rig
+    return close_to(label, omega, volts * params.dc_gain,
                     hint="at steady state s = 0 in the transfer function: the speed is the "
                     "DC gain times the voltage")
 
@@ -131,11 +140,13 @@ def fast_pole_lag(lag_deg: float | None, params: MotorParams = DCMCT) -> CheckRe
     >>> _ = fast_pole_lag(0.46)
     PASS phase lag of the fast pole at crossover, kp = 50 V/rad (deg)
     """
+    label = f"phase lag of the fast pole at crossover, kp = {KP_FAST_POLE_LAG:g} V/rad (deg)"
+    if (wrong_rig := foreign_rig(label, params)) is not None:
+        return wrong_rig
     loop = KP_FAST_POLE_LAG * position_tf(params)
     w_c = control.stability_margins(loop)[4]
     fast = max(abs(p) for p in control.poles(velocity_tf(params)))
-    return close_to(f"phase lag of the fast pole at crossover, kp = {KP_FAST_POLE_LAG:g} V/rad "
-                    "(deg)", lag_deg, math.degrees(math.atan(w_c / fast)), rtol=0.05,
+    return close_to(label, lag_deg, math.degrees(math.atan(w_c / fast)), rtol=0.05,
                     hint="find the crossover frequency of kp P(s) (control.stability_margins), "
                     "then the lag of a real pole p there is arctan(w / |p|), in degrees")
 
@@ -153,10 +164,13 @@ def critical_gain_slipped(kp: float | None, params: MotorParams = DCMCT) -> Chec
     FAIL critical kp with L = 8.2e-5 H (V/rad): 739 is too small. It is off by a power of \
 ten: check the units (mH, ms, ...). Hint: the gain margin of P(s) itself is the critical gain
     """
+    label = "critical kp with L = 8.2e-5 H (V/rad)"
+    if (wrong_rig := foreign_rig(label, params)) is not None:
+        return wrong_rig
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")   # the slipped inductance warns, on purpose
         slipped = position_tf(params.with_(L=SLIPPED_L))
-    return close_to("critical kp with L = 8.2e-5 H (V/rad)", kp,
+    return close_to(label, kp,
                     control.stability_margins(slipped)[0], rtol=0.02,
                     hint="the gain margin of P(s) itself is the critical gain")
 
@@ -215,6 +229,8 @@ the angle is Omega / s.
     hint = (" Hint: Laplace-transform both ODEs with zero initial conditions (d/dt -> s, "
             "d theta/dt -> Omega), solve them together for Omega and I (sympy.solve), divide "
             "Omega by V; the angle is Omega / s.")
+    if (wrong_rig := foreign_rig(label, params)) is not None:
+        return wrong_rig
     if omega_over_V is None or theta_over_V is None:
         return emit(CheckResult(label, "TODO", f"TODO {label}: not answered yet (replace "
                                  f"None with your SymPy expressions).{hint}"))
