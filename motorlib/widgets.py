@@ -229,13 +229,16 @@ class HandFitTuner:
     Parameters
     ----------
     t, u, y : array_like
-        Uniform times (s), voltage (V), measured velocity (rad/s).
+        Uniform times (s), voltage (V), recorded velocity (rad/s).
     K, tau : float
         Starting slider values (rad/s per V, s).
+    label : str
+        The recording's legend entry: say where it comes from (measured on a motor, or
+        simulated by the virtual rig).
     """
 
     def __init__(self, t: np.ndarray, u: np.ndarray, y: np.ndarray, K: float = 10.0,
-                 tau: float = 0.2):
+                 tau: float = 0.2, label: str = "recording"):
         self.t = np.asarray(t, dtype=float)
         self.u = np.asarray(u, dtype=float)
         self.y = np.asarray(y, dtype=float)
@@ -248,7 +251,7 @@ class HandFitTuner:
         self.info = w.HTML()
         fig, (ax_y, ax_r) = plt.subplots(2, 1, figsize=(9, 5), sharex=True,
                                          height_ratios=[3, 1], layout="constrained")
-        ax_y.plot(self.t, self.y, color="0.6", lw=1, label="measured")
+        ax_y.plot(self.t, self.y, color="0.6", lw=1, label=label)
         (self.line_model,) = ax_y.plot(self.t, np.zeros_like(self.t), lw=2, label="Model 2")
         (self.line_residual,) = ax_r.plot(self.t, np.zeros_like(self.t), lw=1)
         ax_r.axhline(0.0, color="k", lw=0.5)

@@ -58,3 +58,12 @@ def test_hand_fit_tuner_moves_the_model_line():
     tuner.sliders["tau"].value = 0.08
     assert tuner.line_model.get_ydata() == pytest.approx(y)
     assert "fit 100.0 %" in tuner.info.value
+    assert tuner.axes[0].get_legend_handles_labels()[1] == ["recording", "Model 2"]
+
+
+def test_hand_fit_tuner_names_its_recording():
+    t = ml.time_vector(1.0, 0.01)
+    u = ml.square(t, amplitude=2.0, frequency=0.4)
+    y = ml.first_order_response(t, u, 17.5, 0.08)
+    tuner = ml.widgets.HandFitTuner(t, u, y, label="recording (simulated, virtual rig)")
+    assert tuner.axes[0].get_legend_handles_labels()[1][0] == "recording (simulated, virtual rig)"
