@@ -52,6 +52,7 @@ from .recordings import (
     roles_from_mapping,
     roles_from_names,
     signals_of,
+    to_si,
 )
 from .validation import finite_array
 
@@ -274,10 +275,13 @@ def load_experiment(
         return _text_experiment(p, columns, dt)
     fmt = mat_format(p)
     variables = read_mat_variables(p)
-    time_var = next(
-        ((n, v) for n, v in variables if n.lower() in _TIME_NAMES and _as_vector(v) is not None),
-        None,
-    )
+    times = [(n, v) for n, v in variables
+             if n.lower() in _TIME_NAMES and _as_vector(v) is not None]
+    if len(times) > 1:
+        raise ValueError(f"{p}: {len(times)} time vectors "
+                         f"({', '.join(repr(n) for n, _ in times)}); expected one: repair a "
+                         "copy with python -m motorlib.matfix, or keep one")
+    time_var = times[0] if times else None
     candidates = [
         (n, v)
         for n, v in variables
@@ -436,7 +440,17 @@ def _text_experiment(p: Path, columns: Sequence[str | None] | Mapping[str | int,
                 f"input, error; or t, r, y, u, e) or say their roles in order, e.g. "
                 f"load_experiment(path, columns={example!r}).{open_loop}")
         rule = f"header names ({', '.join(names)})"
-    return _experiment(p, "text", "table", list(data.T), roles, rule, dt, labels=labels)
+    signals, converted = list(data.T), {}
+    for role, i in roles.items() if names is not None else ():
+        try:
+            signals[i], note = to_si(names[i], role, signals[i])
+        except ValueError as err:
+            raise ValueError(f"{p}: {err}") from None
+        if note:
+            converted[role] = note
+    exp = _experiment(p, "text", "table", signals, roles, rule, dt, labels=labels)
+    exp.meta["units"] = converted        # what the header's units converted to s, rad, V
+    return exp
 
 
 def _vectors_experiment(p: Path, fmt: str, variables: list[tuple[str, Any]],
@@ -524,6 +538,10 @@ def load_lab_data(path: str | os.PathLike) -> LabData:
     variables = read_mat_variables(p)
     by_name: dict[str, tuple[str, Any]] = {}
     for n, v in variables:
+        if n.lower() in by_name and n.lower() in ("time", "motor", "model", "voltage"):
+            raise ValueError(f"{p}: two variables {by_name[n.lower()][0]!r} and {n!r} name the "
+                             f"{n.lower()}; expected one (repair a copy with python -m "
+                             "motorlib.matfix, which keeps each under its own name)")
         by_name.setdefault(n.lower(), (n, v))
     found: dict[str, np.ndarray | None] = {}
     for key, required in (("time", True), ("motor", True), ("model", False),

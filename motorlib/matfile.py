@@ -625,5 +625,9 @@ def write_mat_raw_names(
         same_mat_value(w, p) for (_, w), (_, p) in zip(written, placeholders, strict=True)
     ):
         raise RuntimeError(f"{target}: verification after renaming failed; nothing written")
-    write_atomic(target, data, force=True)
+    # without overwrite, a file that appeared meanwhile (another program) is kept
+    try:
+        write_atomic(target, data, force=overwrite)
+    except FileExistsError:
+        raise FileExistsError(f"{target} exists; pass overwrite=True to replace it") from None
     return target

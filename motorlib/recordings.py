@@ -40,8 +40,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["ROLES", "ALIASES", "roles_from_names", "roles_from_mapping", "detect_roles",
-           "read_text_table", "signals_of"]
+__all__ = ["ROLES", "ALIASES", "UNITS", "roles_from_names", "roles_from_mapping",
+           "detect_roles", "read_text_table", "signals_of", "unit_of", "to_si"]
 
 #: The roles a signal can have.
 ROLES = ("time", "reference", "position", "input", "error")
@@ -66,6 +66,61 @@ _SMALL_JUMP = 0.2
 
 
 _UNIT_SUFFIX = re.compile(r"[ _](rad|deg|degrees|s|sec|ms|v|volts|rad/s|deg/s|rpm|%)$")
+
+
+#: The units a header may give each role, as factors to the package's SI units (s, rad,
+#: V). A duty cycle in % is kept as it is.
+UNITS: dict[str, dict[str, float]] = {
+    "time": {"s": 1.0, "sec": 1.0, "ms": 1e-3},
+    "reference": {"rad": 1.0, "deg": np.pi / 180, "degrees": np.pi / 180},
+    "position": {"rad": 1.0, "deg": np.pi / 180, "degrees": np.pi / 180},
+    "error": {"rad": 1.0, "deg": np.pi / 180, "degrees": np.pi / 180},
+    "input": {"v": 1.0, "volts": 1.0, "mv": 1e-3, "%": 1.0},
+}
+
+
+def unit_of(name: str) -> str | None:
+    """The unit a column name gives, lower case: in brackets or as a suffix; else None.
+
+    Examples
+    --------
+    >>> unit_of("Time (ms)"), unit_of("angle_deg"), unit_of("u [V]"), unit_of("u(t)")
+    ('ms', 'deg', 'v', None)
+    """
+    text = str(name).strip().lower()
+    bracket = re.search(r"[\(\[\{]\s*([^\)\]\}]*?)\s*[\)\]\}]\s*$", text)
+    if bracket:                          # "u(t)" names a signal of time, not a unit
+        return bracket.group(1) if bracket.group(1) not in ("", "t", "k", "n") else None
+    suffix = _UNIT_SUFFIX.search(text.strip("_"))
+    return suffix.group(1) if suffix else None
+
+
+def to_si(name: str, role: str, values: np.ndarray) -> tuple[np.ndarray, str | None]:
+    """A column in the package's SI units (s, rad, V), by the unit its name gives, and
+    what was converted (None when nothing was).
+
+    Raises
+    ------
+    ValueError
+        A unit that is not one for the role (``"Time (min)"``, ``"angle (rad/s)"``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> to_si("Time (ms)", "time", np.array([0.0, 10.0]))
+    (array([0.  , 0.01]), 'ms -> s')
+    """
+    unit = unit_of(name)
+    if unit is None or role not in UNITS:
+        return values, None
+    factors = UNITS[role]
+    if unit not in factors:
+        raise ValueError(f"column {name!r} (the {role}) is in {unit!r}; expected one of "
+                         f"{', '.join(factors)}")
+    if factors[unit] == 1.0:
+        return values, None
+    si = {"time": "s", "input": "V"}.get(role, "rad")
+    return values * factors[unit], f"{unit} -> {si}"
 
 
 def _bare(name: str) -> str:

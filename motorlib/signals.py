@@ -16,12 +16,11 @@ array([ 1.,  1.,  1.,  1.,  1., -1., -1., -1., -1., -1.])
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .validation import positive, vector
+from .validation import number, positive, vector
 
 __all__ = [
     "time_vector",
@@ -161,13 +160,9 @@ def edges(r: object, level: float | None = None,
     r = vector(r, "r")
     if r.size == 0:
         raise ValueError("r must contain at least one sample")
-    if not (math.isfinite(hysteresis) and hysteresis >= 0):
-        raise ValueError(f"hysteresis must be a finite number >= 0, got {hysteresis!r}")
-    if level is None:
-        level = float(r.max() + r.min()) / 2
-    elif not math.isfinite(level):
-        raise ValueError(f"level must be a finite number, got {level!r}")
-    state = _comparator_state(r, float(level), float(hysteresis))
+    hysteresis = number("hysteresis", hysteresis, minimum=0)
+    level = float(r.max() + r.min()) / 2 if level is None else number("level", level)
+    state = _comparator_state(r, level, hysteresis)
     change = np.flatnonzero((state[1:] != state[:-1]) & (state[:-1] != 0)) + 1
     rising = change[state[change] == 1]
     falling = change[state[change] == -1]
@@ -348,15 +343,19 @@ def fold_periods(x: object, starts: object, length: int | None = None) -> np.nda
     starts = np.asarray(starts)
     if starts.ndim != 1 or starts.size == 0 or not np.issubdtype(starts.dtype, np.integer):
         raise ValueError("starts must be a non-empty 1-D array of sample indices")
-    if np.any(np.diff(starts) <= 0) or starts[0] < 0:
+    # as Python integers: unsigned or narrow integer types wrap around in differences
+    indices = [int(k) for k in starts]
+    gaps = [b - a for a, b in zip(indices, indices[1:], strict=False)]
+    if any(gap <= 0 for gap in gaps) or indices[0] < 0:
         raise ValueError("starts must be increasing indices >= 0")
     if length is None:
         if starts.size < 2:
             raise ValueError("give length when starts holds a single index")
-        length = int(np.diff(starts).min())
+        length = min(gaps)
     if isinstance(length, bool) or not isinstance(length, (int, np.integer)) or length < 1:
         raise ValueError(f"length must be an integer >= 1, got {length!r}")
-    whole = starts[starts + length <= x.size]
+    length = int(length)
+    whole = np.array([k for k in indices if k + length <= x.size], dtype=np.intp)
     if whole.size == 0:
         raise ValueError(f"no period of {length} samples fits in x ({x.size} samples)")
     return x[whole[:, None] + np.arange(length)]

@@ -58,6 +58,25 @@ def test_scipy_loadmat_drops_duplicates_we_keep_them(tmp_path):
 
 # --- write_mat_raw_names / with_variable_names ---
 
+
+def test_raw_names_writer_never_replaces_a_file_without_overwrite(tmp_path, monkeypatch):
+    """A file that appears at the path while the writer verifies its bytes (another
+    program, another cell) is kept: found by an attack outside the suite."""
+    target = tmp_path / "run.mat"
+    real = ml.matfile.read_mat_variables
+
+    def another_program_writes_first(source):
+        if not target.exists():
+            target.write_bytes(b"a recording")
+        return real(source)
+
+    monkeypatch.setattr(ml.matfile, "read_mat_variables", another_program_writes_first)
+    with pytest.raises(FileExistsError, match="pass overwrite=True"):
+        ml.labdata.write_mat_raw_names(target, {"a b": np.ones(3)})
+    assert target.read_bytes() == b"a recording"
+    ml.labdata.write_mat_raw_names(target, {"a b": np.ones(3)}, overwrite=True)
+    assert [n for n, _ in real(target)] == ["a b"]
+
 @pytest.mark.parametrize("fmt", ["4", "5"])
 def test_raw_names_round_trip(tmp_path, fmt):
     pairs = [(n, RNG.normal(size=(3, 2))) for n in BAD_NAMES]
@@ -412,3 +431,20 @@ def test_fixed_header_gives_identical_bytes(tmp_path):
     assert a.read_bytes().startswith(b"MATLAB 5.0 MAT-file, test ")
     with pytest.raises(ValueError, match="header needs format='5'"):
         ml.labdata.write_mat_raw_names(tmp_path / "c.mat", arrays, header="x" * 117)
+
+
+def test_two_variables_for_one_role_are_refused_not_one_picked(tmp_path):
+    """Found by an attack outside the suite: a second Motor (or MOTOR) and a second time
+    vector were silently ignored."""
+    t = np.arange(0, 1, 0.01)
+    lab = ml.labdata.write_mat_raw_names(tmp_path / "LabData.mat", [
+        ("Time", t), ("Motor", np.ones(100)), ("MOTOR", np.zeros(100))])
+    with pytest.raises(ValueError, match="two variables 'Motor' and 'MOTOR' name the motor"):
+        ml.load_lab_data(lab)
+    k = np.arange(300)
+    run = ml.labdata.write_mat_raw_names(tmp_path / "run.mat", [
+        ("t", 0.01 * k), ("run_Value", np.column_stack([np.clip((k - 50) / 30, 0, 1),
+                                                        np.where(k < 50, 0.0, 1.0)])),
+        ("T", 0.02 * k)])
+    with pytest.raises(ValueError, match=r"2 time vectors \('t', 'T'\)"):
+        ml.load_experiment(run)

@@ -286,3 +286,34 @@ def test_keiel_square_wave_overshoots_about_40_percent():
     tm = ml.tracking_metrics(exp.t, exp.reference, exp.position)
     assert tm.mean["n_edges"] >= 6
     assert 35 < tm.mean["overshoot"] < 45
+
+
+@pytest.mark.parametrize("header, scale, units", [
+    ("Time (ms),r,y,u", [1e3, 1, 1, 1], {"time": "ms -> s"}),
+    ("time_s,setpoint_deg,angle_deg,u", [1, 180 / np.pi, 180 / np.pi, 1],
+     {"reference": "deg -> rad", "position": "deg -> rad"}),
+    ("t,r,y,u [mV]", [1, 1, 1, 1e3], {"input": "mv -> V"}),
+])
+def test_header_units_are_converted_to_si(tmp_path, header, scale, units):
+    """A header's units were stripped and ignored: 'Time (ms)' gave dt = 10 s (found by an
+    attack outside the suite). Now they are converted to s, rad and V, and meta says so."""
+    t = 0.01 * np.arange(200)
+    r = np.where(t < 0.5, 0.0, 1.0)
+    y = 1 - np.exp(-np.clip(t - 0.5, 0, None) / 0.1)
+    table = np.column_stack([t, r, y, 2 * r]) * scale
+    path = tmp_path / "run.csv"
+    path.write_text(header + "\n" + "\n".join(",".join(f"{v:.12g}" for v in row)
+                                              for row in table) + "\n")
+    exp = ml.load_experiment(path)
+    np.testing.assert_allclose(exp.t, t, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(exp.position, y, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(exp.meta["signals"]["input"], 2 * r, rtol=1e-9, atol=1e-12)
+    assert exp.meta["units"] == units
+
+
+def test_a_unit_that_is_not_the_roles_is_refused(tmp_path):
+    path = tmp_path / "run.csv"
+    path.write_text("Time (min),r,y\n0,0,0\n1,1,1\n2,1,1\n")
+    with pytest.raises(ValueError, match=r"run.csv: column 'Time \(min\)' \(the time\) is "
+                                         r"in 'min'; expected one of s, sec, ms"):
+        ml.load_experiment(path)

@@ -87,3 +87,22 @@ def test_fold_and_average_periods_reduce_noise():
         ml.fold_periods(x, starts, length=0)
     with pytest.raises(ValueError, match="no period"):
         ml.fold_periods(x, [0], length=20000)
+
+
+def test_fold_periods_and_edges_check_their_arguments_without_wrapping():
+    """Found by an attack outside the suite: unsigned starts that decrease passed (np.diff
+    wraps), a uint8 start raised a bare IndexError, an overflowing length returned (2, 0),
+    and a text level gave a TypeError naming no argument."""
+    x = np.arange(10.0)
+    for starts in (np.array([5, 3], np.uint32), np.array([5, 3], np.uint8)):
+        with pytest.raises(ValueError, match="starts must be increasing"):
+            ml.fold_periods(x, starts)
+    np.testing.assert_array_equal(ml.fold_periods(x, np.array([2, 5], np.uint8)),
+                                  [[2, 3, 4], [5, 6, 7]])
+    with pytest.raises(ValueError, match="no period of 9223372036854775806 samples fits"):
+        ml.fold_periods(x, [2, 5], 2**63 - 2)
+    r = ml.square(ml.time_vector(5.0, 0.01), 1.0, 0.4)
+    with pytest.raises(ValueError, match="level must be a number, got '0.5'"):
+        ml.edges(r, level="0.5")
+    with pytest.raises(ValueError, match="hysteresis must be a number, got None"):
+        ml.edges(r, hysteresis=None)
