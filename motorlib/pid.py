@@ -23,6 +23,7 @@ Examples
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, replace
 
 import control
@@ -46,6 +47,13 @@ def integrator() -> control.TransferFunction:
     array([0.+0.j])
     """
     return control.tf([1.0], [1.0, 0.0])
+
+
+def _real(name: str, value: object) -> float:
+    """A real number (infinite allowed) as a float, or a ValueError that names it."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"PID: {name} must be a number, got {value!r}")
+    return float(value)
 
 
 @dataclass(frozen=True)
@@ -102,12 +110,12 @@ class PID:
     def __post_init__(self) -> None:
         for name in ("kp", "ki", "kd", "bsp", "bsd"):
             object.__setattr__(self, name, number(f"PID: {name}", getattr(self, name)))
-        tf = float(self.tf)
+        tf = _real("tf", self.tf)
         if not (math.isfinite(tf) and tf >= 0):
             raise ValueError(f"PID: tf must be a derivative filter time constant >= 0 s, "
                              f"got {tf!r}")
         object.__setattr__(self, "tf", tf)
-        lo, hi = float(self.u_min), float(self.u_max)
+        lo, hi = _real("u_min", self.u_min), _real("u_max", self.u_max)
         if math.isnan(lo) or math.isnan(hi) or not lo < hi:
             raise ValueError(f"PID: u_min must be < u_max (V), got u_min={lo!r}, u_max={hi!r}")
         object.__setattr__(self, "u_min", lo)
@@ -118,7 +126,7 @@ class PID:
         for name in ("tt", "ts"):
             value = getattr(self, name)
             if value is not None:
-                value = float(value)
+                value = _real(name, value)
                 if not (math.isfinite(value) and value > 0):
                     raise ValueError(f"PID: {name} must be None or a time > 0 s, got {value!r}")
                 object.__setattr__(self, name, value)

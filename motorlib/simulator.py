@@ -60,7 +60,7 @@ from .params import MotorParams
 from .pid import PID
 from .simresult import SimResult
 from .statespace import LinearPlant, as_plant, one_blas_thread, scan, zoh, zoh_inside
-from .validation import finite_array, sample_time
+from .validation import finite_array, floats, sample_time
 
 __all__ = ["SimResult", "simulate", "Mode", "Row"]
 
@@ -508,8 +508,7 @@ class _Loop:
 
 def _check_signals(t: object, r: object, disturbance: object, digital_pid: bool) -> tuple:
     h = sample_time(t)
-    t = np.asarray(t, dtype=float)
-    r = np.asarray(r, dtype=float)
+    t, r = floats(t, "t"), floats(r, "r")
     if r.shape != t.shape:
         raise ValueError(f"r must have the same length as t ({t.size}), got shape {r.shape}")
     finite_array(r, "r")
@@ -520,7 +519,7 @@ def _check_signals(t: object, r: object, disturbance: object, digital_pid: bool)
             raise ValueError("disturbance: a function of the output needs a digital PID "
                              "(ctrl.ts set); the continuous loop takes an array")
         return t, r, disturbance, h
-    d = np.asarray(disturbance, dtype=float)
+    d = floats(disturbance, "disturbance")
     if d.shape != t.shape:
         raise ValueError(f"disturbance must have the same length as t ({t.size}), "
                          f"got shape {d.shape}")

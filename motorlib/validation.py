@@ -28,7 +28,8 @@ import numbers
 
 import numpy as np
 
-__all__ = ["UNIFORM_TOLERANCE", "number", "positive", "finite_array", "vector", "sample_time"]
+__all__ = ["UNIFORM_TOLERANCE", "number", "positive", "finite_array", "floats", "vector",
+           "sample_time"]
 
 #: How far (in sample steps) a time may sit off the uniform grid from ``t[0]`` to
 #: ``t[-1]`` and still count as uniformly sampled: loose enough for times stored
@@ -101,10 +102,27 @@ def vector(x: object, name: str, what: str = "array") -> np.ndarray:
     ...
     ValueError: y must be a 1-D array, got shape (1, 2)
     """
-    arr = np.asarray(x, dtype=float)
+    arr = floats(x, name)
     if arr.ndim != 1:
         raise ValueError(f"{name} must be a 1-D {what}, got shape {arr.shape}")
     return finite_array(arr, name)
+
+
+def floats(x: object, name: str) -> np.ndarray:
+    """``x`` as an array of floats, or a ValueError that names it.
+
+    Examples
+    --------
+    >>> floats(["a", "b"], "r")
+    Traceback (most recent call last):
+    ...
+    ValueError: r must hold numbers, got ['a', 'b'] (could not convert string to float: 'a')
+    """
+    try:
+        return np.asarray(x, dtype=float)
+    except (TypeError, ValueError) as err:
+        shown = repr(x) if len(repr(x)) <= 60 else f"a {type(x).__name__}"
+        raise ValueError(f"{name} must hold numbers, got {shown} ({err})") from None
 
 
 def sample_time(t: object, name: str = "t") -> float:

@@ -145,6 +145,8 @@ def test_digital_pid_approaches_the_continuous_one(model2):
     (np.array([0.2, 0.1, 0.0]), np.zeros(3), "strictly increasing"),
     (np.linspace(0, 1, 11), np.zeros(10), "r must have the same length as t"),
     (np.linspace(0, 1, 11), np.full(11, np.nan), "r contains NaN"),
+    (["0", "a"], np.zeros(2), "t must hold numbers"),
+    (np.linspace(0, 1, 3), ["x", "y", "z"], "r must hold numbers"),
 ])
 def test_simulate_rejects_bad_signals(model2, t, r, match):
     with pytest.raises(ValueError, match=match):
@@ -193,3 +195,9 @@ def test_modes_are_named_and_a_p_loop_goes_saturated_then_linear():
     res = ml.simulate(control.tf([1], [1, 0]), ml.PID(kp=4.0, u_min=-1, u_max=1), t,
                       np.ones_like(t))
     assert res.saturated[t < 0.74].all() and not res.saturated[t > 0.76].any()
+
+
+@pytest.mark.parametrize("name", ["tf", "u_min", "u_max", "tt", "ts"])
+def test_pid_arguments_that_are_not_numbers_are_named(name):
+    with pytest.raises(ValueError, match=f"PID: {name} must be a number, got 'x'"):
+        ml.PID(kp=1.0, **{name: "x"})
