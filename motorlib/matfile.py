@@ -217,7 +217,8 @@ def _split_v4(data: bytes, path: Path) -> _Layout:
                 f"{path}: truncated file: variable at offset {pos} needs {end - pos} "
                 f"bytes, only {len(data) - pos} left"
             )
-        name = data[pos + 20 : pos + 20 + namlen].rstrip(b"\x00").decode("latin1")
+        # as scipy reads it (NULs stripped at both ends), so that it finds the variable
+        name = data[pos + 20 : pos + 20 + namlen].strip(b"\x00").decode("latin1")
         elements.append(_Element(name, data[pos:end]))
         pos = end
     return _Layout("4", order, b"", elements, None)
@@ -386,8 +387,9 @@ def _load_element(header: bytes, el: _Element, path: Path) -> Any:
             # loadmat only warns about an unreadable variable and returns a string
             warnings.filterwarnings("error", "Unreadable variable")
             loaded = scipy.io.loadmat(io.BytesIO(header + el.raw))
-        # a single-variable file: the variable is read after (and so replaces) the header
-        return loaded[el.name]
+        # a single-variable file: the variable is read after (and so replaces) the header;
+        # scipy keeps a v5 variable without a name as __function_workspace__
+        return loaded[el.name if el.name or "" in loaded else "__function_workspace__"]
     except Exception as err:  # scipy's reader fails on damaged data with
         # any of ValueError, TypeError, KeyError, UnboundLocalError, zlib.error, ...
         raise ValueError(

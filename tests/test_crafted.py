@@ -158,3 +158,22 @@ def test_inflation_reads_bounded_chunks():
                                                          inflated=100), "v")
     data = io.BytesIO(crafted.header() + crafted.compressed(element))
     assert ml.read_mat_variables(data)[0][1].shape == (1000, 2)
+
+
+def test_a_variable_without_a_name_loads_and_is_repaired(tmp_path):
+    """v5 without a name (scipy keeps it as __function_workspace__), v4 without a name,
+    and a v4 name behind a NUL (scipy strips NULs at both ends): found by an attack
+    outside the suite, the v5 one and the NUL one could not be read."""
+    values = np.arange(6.0)
+    v5 = tmp_path / "v5.mat"
+    data = crafted.tag(crafted.MI_DOUBLE, values.tobytes())
+    v5.write_bytes(crafted.header() + crafted.matrix(crafted.DOUBLE, (3, 2), "", data))
+    v4 = tmp_path / "v4.mat"
+    v4.write_bytes(struct.pack("<5i", 0, 3, 2, 0, 1) + b"\x00" + values.tobytes())
+    nul = tmp_path / "nul.mat"
+    nul.write_bytes(struct.pack("<5i", 0, 3, 2, 0, 4) + b"\x00ab\x00" + values.tobytes())
+    for path, name in ((v5, ""), (v4, ""), (nul, "ab")):
+        [(got, value)] = ml.read_mat_variables(path)
+        assert got == name and np.array_equal(value, values.reshape(2, 3).T), path.name
+    [fixed] = ml.repair_files([v5], out=tmp_path / "out", progress=False)
+    assert fixed.status == "fixed" and fixed.renamed == (("", "x"),)
