@@ -276,8 +276,8 @@ def _split_v5(data: bytes, path: Path) -> _Layout:
         if named is None:
             raise ValueError(f"{path}: damaged MATLAB v5 variable header at offset {pos}")
         check_v5_tags(body, order, path, pos, budget)
-        if subsys_offset == pos:
-            subsys_index = len(elements)
+        if subsys_offset == pos and not named[0]:   # MATLAB's is unnamed; a named one
+            subsys_index = len(elements)             # there is a variable like any other
         elements.append(_Element(named[0], raw))
         pos = end
     return _Layout("5", order, header, elements, subsys_index)

@@ -177,3 +177,15 @@ def test_a_variable_without_a_name_loads_and_is_repaired(tmp_path):
         assert got == name and np.array_equal(value, values.reshape(2, 3).T), path.name
     [fixed] = ml.repair_files([v5], out=tmp_path / "out", progress=False)
     assert fixed.status == "fixed" and fixed.renamed == (("", "x"),)
+
+
+def test_a_named_variable_at_the_subsystem_offset_is_a_variable(tmp_path):
+    """A header whose subsystem offset points at a named variable hid it (scipy lists
+    it; found by an attack outside the suite). MATLAB's subsystem data has no name."""
+    buf = io.BytesIO()
+    scipy.io.savemat(buf, {"run_Value": np.ones((5, 2)), "b": np.zeros(3)})
+    data = bytearray(buf.getvalue())
+    data[116:124] = struct.pack("<Q", 128)          # the offset of the first variable
+    path = tmp_path / "odd.mat"
+    path.write_bytes(bytes(data))
+    assert [n for n, _ in ml.read_mat_variables(path)] == ["run_Value", "b"]

@@ -127,10 +127,15 @@ def test_with_variable_names_compressed_and_header_names():
 
 
 def test_with_variable_names_updates_subsystem_offset():
-    # v5 header bytes 116-123: offset of the subsystem-data element (MAT-file Format)
+    # v5 header bytes 116-123: offset of the subsystem-data element (MAT-file Format),
+    # an element without a name after the variables
+    import crafted
+
     buf = io.BytesIO()
-    scipy.io.savemat(buf, {"a": np.ones(2), "b": np.zeros(2)})
-    data = bytearray(buf.getvalue())
+    scipy.io.savemat(buf, {"a": np.ones(2)}, do_compression=False)
+    subsystem = crafted.matrix(crafted.DOUBLE, (1, 2), "",
+                               crafted.tag(crafted.MI_DOUBLE, bytes(16)))
+    data = bytearray(buf.getvalue() + subsystem)
     (first_len,) = struct.unpack_from("<I", data, 132)
     second = 128 + 8 + first_len
     data[116:124] = struct.pack("<Q", second)
