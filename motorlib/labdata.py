@@ -211,8 +211,9 @@ def load_experiment(
 
     CSV and TXT files (``.csv``, ``.txt``, ``.tsv``, ``.dat``) are read by their header's
     names (``time,reference,position``, ``t,r,y,u``, ``Time (s), ...``: see
-    :data:`motorlib.recordings.ALIASES`); a header without such names
-    (``Channel 1,...``) or no header needs ``columns=``.
+    :data:`motorlib.recordings.ALIASES`), their units (``Time (ms)``, ``angle_deg``)
+    converted to s, rad and V (``meta["units"]`` says what was); a header without such
+    names (``Channel 1,...``) or no header needs ``columns=``.
 
     Parameters
     ----------

@@ -9,8 +9,10 @@ module decides the role of each signal -- ``"time"``, ``"reference"``, ``"positi
 the record from them. The rules, in order:
 
 1. a mapping given by the caller (``columns=``) decides;
-2. a header decides by name (:data:`ALIASES`, case-insensitive, units in brackets
-   ignored: ``"Time (s)"`` is time);
+2. a header decides by name (:data:`ALIASES`, case-insensitive, the unit in brackets
+   or as a suffix aside: ``"Time (s)"`` and ``"time_ms"`` are time), and the unit it
+   gives is converted to s, rad or V (:data:`UNITS`, :func:`to_si`; another unit is
+   refused);
 3. a matrix without names: the time is the row that increases in uniform steps;
    the reference is the signal made of piecewise-constant levels, the position the
    one that moves continuously (:func:`detect_roles`). The rule used goes into the
