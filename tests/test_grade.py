@@ -641,3 +641,20 @@ def test_workbook_check_cells_are_read_from_the_notebooks_now():
         assert all("check.claim(" not in sources[i] for i in ref.check_ids), ref.name
     with pytest.raises(FileNotFoundError, match="holds no .ipynb"):
         grade.load_workbook(grade.WORKBOOK.parent / "motorlib")
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="no address-space limits on Windows")
+def test_the_grading_process_limits_its_own_memory():
+    """A notebook that displays gigabytes fills the process that receives its messages
+    (2.4 GB for three 600 MB outputs, found by an attack outside the suite): that
+    process caps its address space at the kernel's limit."""
+    run = Path(grade.__file__).with_name("_run.py")
+    code = (f"import importlib.util, resource\n"
+            f"spec = importlib.util.spec_from_file_location('run', {str(run)!r})\n"
+            "m = importlib.util.module_from_spec(spec); spec.loader.exec_module(m)\n"
+            "m.limit_memory(2**31)\n"
+            "print(resource.getrlimit(resource.RLIMIT_AS)[0])\n"
+            "try:\n    bytearray(2**32)\nexcept MemoryError:\n    print('MemoryError')")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60).stdout.split()
+    assert out == [str(2**31), "MemoryError"]

@@ -292,7 +292,8 @@ def _execute_once(nb, sandbox: Sandbox, timeout: float, kernel_name: str,
         task = {"mime": MIME_TYPE, "timeout": timeout, "kernel": kernel_name,
                 "output_limit": OUTPUT_LIMIT, "startup_timeout": STARTUP_LIMIT,
                 "prefix": sandbox.wrap([], work), "env": sandbox.environment(work),
-                "protected": list(protected), "preload": ["motorlib"]}
+                "protected": list(protected), "preload": ["motorlib"],
+                "memory": sandbox.memory}
         (job / "task.json").write_text(json.dumps(task))
         runner = [sys.executable, "-P", str(Path(__file__).with_name("_run.py")), str(job)]
         with open(job / "runner.log", "wb") as log:

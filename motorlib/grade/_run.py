@@ -233,12 +233,27 @@ def _kill_descendants() -> None:
             return
 
 
+def limit_memory(limit: int) -> None:
+    """Cap this process's address space (Linux, macOS): a notebook that displays
+    gigabytes (one output of 600 MB is one message this process must hold) then fails
+    its own row instead of taking the grader's memory, once per job."""
+    try:
+        import resource
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    except (ImportError, ValueError, OSError):   # Windows; a lower hard limit already
+        pass
+
+
 def main(job: str) -> None:
     job_path = Path(job)
     task = json.loads((job_path / "task.json").read_text())
+    limit_memory(int(task["memory"]))
     _adopt_orphans()
     try:
         result = execute(job_path, task)
+    except MemoryError:       # over limit_memory: the notebook's outputs
+        result = {"status": "error: MemoryError: the notebook's outputs exceed the grading "
+                            "process's memory limit", "notebook": None}
     except Exception as exc:  # the row says what went wrong, the batch goes on
         result = {"status": f"error: {_describe(exc)}", "notebook": None}
     finally:
