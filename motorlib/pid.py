@@ -23,10 +23,10 @@ Examples
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, replace
 
 import control
+import numpy as np
 
 from .params import MotorParams
 from .validation import number
@@ -50,8 +50,10 @@ def integrator() -> control.TransferFunction:
 
 
 def _real(name: str, value: object) -> float:
-    """A real number (infinite allowed) as a float, or a ValueError that names it."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+    """A real number (infinite allowed; a 0-d array too) as a float, or a ValueError that
+    names it."""
+    kind = np.asarray(value).dtype.kind if not isinstance(value, str | bytes) else "U"
+    if isinstance(value, bool) or np.ndim(value) != 0 or kind not in "iuf":
         raise ValueError(f"PID: {name} must be a number, got {value!r}")
     return float(value)
 
