@@ -45,6 +45,11 @@ def model1_poles(p):
     return [(-b + d) / (2 * a), (-b - d) / (2 * a)]
 
 
+def model1_roots(p):
+    """The same roots by numpy (complex where the quadratic formula has none: QUBE-Servo)."""
+    return np.roots([p.J_total * p.L, p.J_total * p.R + p.b * p.L, p.b * p.R + p.K**2])
+
+
 def test_poles_pass_in_any_order(capsys):
     slow, fast = model1_poles(ml.DCMCT)
     # lab-reference.md: slow pole about -12.3, fast about -12 900 rad/s with L = 0.82 mH
@@ -53,15 +58,13 @@ def test_poles_pass_in_any_order(capsys):
     assert ml.check.poles((fast * 1.01, slow)).passed
     assert ml.check.poles(np.array([0.0, fast, slow]), model="position").passed
     qube = ml.QUBE_SERVO_2            # another of the workbook's rigs: its own poles
-    assert ml.check.poles(np.roots([qube.J_total * qube.L, qube.J_total * qube.R + qube.b * qube.L,
-                                    qube.b * qube.R + qube.K**2]), qube).passed
+    assert ml.check.poles(model1_roots(qube), qube).passed
     assert not ml.check.poles([slow, fast], qube).passed
 
 
 # every check that takes the rig: (check, a correct answer for the rig, its name)
 RIG_CHECKS = [
-    (ml.check.poles, lambda p: np.roots([p.J_total * p.L, p.J_total * p.R + p.b * p.L,
-                                          p.b * p.R + p.K**2])),
+    (ml.check.poles, model1_roots),
     (ml.check.electrical_time_constant, lambda p: p.L / p.R),
     (ml.check.steady_speed, lambda p: 2.0 * p.dc_gain),
 ]
