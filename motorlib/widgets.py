@@ -53,8 +53,7 @@ class FigureView:
         plt.close(fig)  # shown only through the Output, never twice
 
     def refresh(self) -> None:
-        """Redraw the figure into the output area."""
-        self.fig.canvas.draw_idle()
+        """Redraw the figure into the output area (``display`` renders it: one draw)."""
         with self.output:
             self.output.clear_output(wait=True)
             display(self.fig)

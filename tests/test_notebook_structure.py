@@ -78,3 +78,21 @@ def test_own_recordings_walkthrough_reads_three_formats():
     streams = [o for c in cells if c["cell_type"] == "code" for o in c["outputs"]
                if o.get("name") == "stderr" or o["output_type"] == "error"]
     assert streams == []
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_every_figure_cell_ends_by_showing_it(path):
+    """A cell that leaves a pyplot figure open is drawn twice by the inline backend:
+    matplotlib's post-execute ``draw_all`` renders it (a full Agg draw nobody sees),
+    then the backend's flush renders it again for the PNG. ``plt.show()`` at the end
+    of the cell displays and closes it, so it is drawn once (issue 16: about a third
+    of a notebook's figure time)."""
+    cells = json.loads(path.read_text(encoding="utf-8"))["cells"]
+    unshown = []
+    for index, cell in enumerate(cells):
+        figures = [o for o in cell.get("outputs", []) if "image/png" in o.get("data", {})
+                   and "".join(o["data"].get("text/plain", "")).startswith("<Figure size")]
+        lines = "".join(cell["source"]).rstrip().splitlines()
+        if figures and lines[-1] != "plt.show()":
+            unshown.append(index)
+    assert unshown == []
