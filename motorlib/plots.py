@@ -22,6 +22,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 
+from .statespace import one_blas_thread
+
 __all__ = ["step", "response", "pzmap", "sweep", "ylabel_for", "loop_response", "VOLTAGE_LIMIT"]
 
 #: The ``gid`` of the dotted voltage-limit lines :func:`loop_response` draws: how it
@@ -72,11 +74,13 @@ def response(sys: control.LTI, t: np.ndarray, u: np.ndarray, ax: Axes | None = N
     """Open-loop response of ``sys`` to the voltage ``u(t)`` (e.g. a square wave).
 
     The model is simulated with :func:`control.forced_response` (exact
-    discretisation, so the stiff Model 1 is no problem).  With
+    discretisation, so the stiff Model 1 is no problem; with one BLAS thread, see
+    :func:`motorlib.statespace.one_blas_thread`).  With
     ``show_input=True`` the voltage is drawn on a right-hand axis.
     """
     ax = _axes(ax)
-    res = control.forced_response(sys, T=np.asarray(t, float), U=np.asarray(u, float))
+    with one_blas_thread():
+        res = control.forced_response(sys, T=np.asarray(t, float), U=np.asarray(u, float))
     ax.plot(res.time, np.squeeze(res.outputs), label=label or sys.name, **line_kw)
     ax.set_xlabel("time (s)")
     ax.set_ylabel(ylabel_for(sys))

@@ -64,7 +64,9 @@ def zoh(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]
     """Exact zero-order-hold discretisation: ``x[k+1] = Phi x[k] + Gam u[k]``.
 
     ``scipy.signal.cont2discrete`` (Van Loan's block exponential); the one place the
-    package discretises a state-space model.
+    package discretises a state-space model. It runs with :func:`one_blas_thread`:
+    with more, scipy's ``expm`` wakes the BLAS threads, which then spin for about
+    0.1 s of CPU after it returns.
 
     Examples
     --------
@@ -74,15 +76,16 @@ def zoh(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]
     (True, True)
     """
     n, m = B.shape
-    Phi, Gam, *_ = scipy.signal.cont2discrete((A, B, np.zeros((1, n)), np.zeros((1, m))), h,
-                                              method="zoh")
+    with one_blas_thread():
+        Phi, Gam, *_ = scipy.signal.cont2discrete((A, B, np.zeros((1, n)), np.zeros((1, m))),
+                                                  h, method="zoh")
     return Phi, Gam
 
 
 def zoh_inside(A: np.ndarray, B: np.ndarray, h: float, m: int) -> np.ndarray:
     """``[Phi Gam]`` of :func:`zoh` at the ``m - 1`` instants ``j h / m`` inside a step.
 
-    One exact ``scipy.linalg.expm`` for ``h / m`` and its powers: shape
+    One exact ``scipy.linalg.expm`` for ``h / m`` (one BLAS thread) and its powers: shape
     ``(m - 1, n, n + inputs)``, so that ``out[j - 1] @ [x, u]`` is the state at ``j h / m``.
 
     Examples
@@ -95,9 +98,10 @@ def zoh_inside(A: np.ndarray, B: np.ndarray, h: float, m: int) -> np.ndarray:
     n, m_in = B.shape
     M = np.zeros((n + m_in, n + m_in))
     M[:n] = np.hstack([A, B]) * (h / m)
-    powers = [scipy.linalg.expm(M)]
-    for _ in range(m - 2):
-        powers.append(powers[0] @ powers[-1])
+    with one_blas_thread():
+        powers = [scipy.linalg.expm(M)]
+        for _ in range(m - 2):
+            powers.append(powers[0] @ powers[-1])
     return np.stack(powers)[:, :n]
 
 

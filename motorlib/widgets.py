@@ -34,6 +34,7 @@ from .params import DCMCT, MotorParams
 from .pid import ANTIWINDUP_MODES, PID
 from .signals import sine, square, time_vector
 from .simulator import simulate
+from .statespace import one_blas_thread
 from .tune import autotune
 
 __all__ = ["FigureView", "motor_step_update", "MotorExplorer", "hand_fit_update",
@@ -93,7 +94,8 @@ def motor_step_update(J: float, b: float, R: float, L: float, *, K: float = DCMC
     B = np.vstack([ss.B, [[0.0]]])
     C = np.vstack([np.hstack([ss.C, [[0.0]]]), np.hstack([np.zeros_like(ss.C), [[1.0]]])])
     aug = control.ss(A, B, C, np.zeros((2, 1)))
-    res = control.forced_response(aug, T=t, U=np.full_like(t, voltage))
+    with one_blas_thread():         # scipy's expm wakes the BLAS threads for 0.1 s
+        res = control.forced_response(aug, T=t, U=np.full_like(t, voltage))
     summary = pole_summary(G)
     tau = -1.0 / summary.dominant.real
     text = (f"poles {', '.join(f'{x.real:,.1f}' for x in summary.poles)} rad/s; "
