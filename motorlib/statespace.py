@@ -41,6 +41,9 @@ def _blas() -> threadpoolctl.ThreadpoolController:
     return threadpoolctl.ThreadpoolController()
 
 
+_limited = False          # inside a one_blas_thread block (the limit is process-wide too)
+
+
 @contextlib.contextmanager
 def one_blas_thread() -> Iterator[None]:
     """Run the block with one BLAS thread.
@@ -48,7 +51,8 @@ def one_blas_thread() -> Iterator[None]:
     The simulator's matrices are 2 x 2 to 8 x 8: on a busy machine, BLAS threads
     handing them around cost a hundred times the arithmetic (``scipy.linalg.expm``
     of a 6 x 6 matrix: 8 ms with two threads, 0.06 ms with one). The limit is
-    process-wide while the block runs.
+    process-wide while the block runs; a block inside another costs nothing (setting
+    the limit costs about 15 us).
 
     Examples
     --------
@@ -56,8 +60,16 @@ def one_blas_thread() -> Iterator[None]:
     >>> with one_blas_thread():
     ...     x = np.eye(3) @ np.ones(3)
     """
-    with _blas().limit(limits=1, user_api="blas"):
+    global _limited
+    if _limited:
         yield
+        return
+    _limited = True
+    try:
+        with _blas().limit(limits=1, user_api="blas"):
+            yield
+    finally:
+        _limited = False
 
 
 def zoh(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:

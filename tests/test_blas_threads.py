@@ -64,3 +64,22 @@ def test_virtual_rig_run(expm_threads):
     ml.run_experiment(settings, seed=0)
     assert _calls(expm_threads) == [1]
 
+
+
+def _blas_threads():
+    return [lib["num_threads"] for lib in threadpoolctl.threadpool_info()
+            if lib["user_api"] == "blas"]
+
+
+def test_a_nested_block_keeps_the_outer_limit():
+    before = _blas_threads()
+    with statespace.one_blas_thread():
+        with statespace.one_blas_thread():
+            pass
+        assert set(_blas_threads()) <= {1}       # the inner block did not restore early
+    assert _blas_threads() == before
+    with pytest.raises(KeyError), statespace.one_blas_thread():
+        raise KeyError("an error inside the block")
+    assert _blas_threads() == before             # restored, and the next block limits again
+    with statespace.one_blas_thread():
+        assert set(_blas_threads()) <= {1}
