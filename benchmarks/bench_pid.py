@@ -16,8 +16,9 @@ the ratio rows; measured in this run:
    length, than a run of seconds (the wall-clock row shows that, with the load
    average). In each round ours is the median of 11 runs in a row (the first after the
    peer finds the caches cold; a slider's runs do not), each peer runs once. Last, the
-   switching instants' share: exact flows (one scipy ``expm``
-   each) per switch, and the CPU time of the sample steps that contain a switch;
+   switching instants' share: exact flows (``ModeSystem.flow``: a Taylor series in a
+   slow mode, a scipy ``expm`` in a fast one) per switch, and the CPU time of the sample
+   steps that contain a switch;
 2. max |error| against a tight-tolerance continuous-time reference (scipy ``solve_ivp``
    Radau, rtol 1e-10, on the same continuous loop written out by hand) on the
    +/-1 rad 0.4 Hz square wave, for Model 2 and for the stiff Model 1;
@@ -271,8 +272,8 @@ def ratios(smoke: bool) -> list[common.Ratio]:
     with one_blas_thread(), instrumented(simulator._System, "flow") as flows, \
             instrumented(simulator._Loop, "event_step") as steps:
         n_switches = sum(ml.simulate(P2, CTRL, t, r).n_switches for _ in range(repeats))
-    row("  switching instants (brentq): expm, CPU per switch",
-        f"{flows['calls'] / n_switches:.1f} expm, {steps['cpu'] / n_switches * 1e3:.2f} ms",
+    row("  switching instants (brentq): exact flows, CPU per switch",
+        f"{flows['calls'] / n_switches:.1f} flows, {steps['cpu'] / n_switches * 1e3:.2f} ms",
         "", f"{steps['cpu'] / repeats / ours:.0%} of run", "")
     peer_err = float(np.max(np.abs(peer_res["y"] - res.y)))
     loop_err = float(np.max(np.abs(numpy_loop(P2, CTRL, t, r) - res.y)))

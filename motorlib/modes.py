@@ -20,6 +20,9 @@ __all__ = ["Mode", "Row", "NW", "ModeSystem"]
 
 #: Inputs w = [r, d, u_sat, 1], constant over one sample step (zero-order hold).
 NW = 4
+#: Terms of the Taylor series :meth:`ModeSystem.flow` sums where ``||A|| tau <= 1`` in
+#: balanced coordinates: the remainder is then below ``e / 19!`` (2.2e-17) of the state
+_TERMS = 19
 
 
 class Mode(IntEnum):
@@ -86,6 +89,7 @@ class ModeSystem:
     fast: bool | None = None         # a time constant shorter than h
     inner: np.ndarray | None = None  # [z, w] at a sample -> guards inside the step
     _rates: tuple | None = None
+    _series: tuple | None = None
 
     def rates(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The guards' rates, over z and over w, and their third derivative over z'."""
@@ -105,8 +109,48 @@ class ModeSystem:
         nz = z.size
         return self.guards[:, :nz] @ z + self.guards[:, nz:] @ w
 
+    def taylor(self) -> tuple[float, np.ndarray, np.ndarray]:
+        """The flow's Taylor series in balanced coordinates ``y = z / scale``.
+
+        ``scipy.linalg.matrix_balance`` scales the states by powers of two (exactly), so
+        that ``Ab = A / scale`` scaled has a norm near its eigenvalues: the loop's raw
+        ``||A||`` is 36/h for eigenvalues below 0.2/h. Returns ``||Ab||`` (inf-norm),
+        ``scale`` and the terms ``Q[k] = [Ab^k, Ab^(k-1) Bb] / k!`` over ``[y, w]``.
+        """
+        if self._series is None:
+            nz = self.A.shape[0]
+            Ab, (scale, _) = scipy.linalg.matrix_balance(self.A, permute=False, separate=True)
+            Bb = self.B / scale[:, None]
+            Q = np.zeros((_TERMS, nz, nz + NW))
+            Q[0, :, :nz] = np.eye(nz)
+            Q[1] = np.hstack([Ab, Bb])
+            for k in range(2, _TERMS):
+                Q[k] = Ab @ Q[k - 1] / k
+            self._series = (float(np.abs(Ab).sum(axis=1).max()), scale, Q)
+        return self._series
+
     def flow(self, z: np.ndarray, w: np.ndarray, tau: float) -> np.ndarray:
-        """The state after ``tau`` s in this mode with the inputs held (exact)."""
+        """The state after ``tau`` s in this mode with the inputs held (exact).
+
+        Where ``||Ab|| tau <= 1`` (:meth:`taylor`) the Taylor series, summed to 19 terms:
+        exact to rounding, and a quarter of the cost of a matrix exponential; otherwise
+        (a fast mode over a long step) ``scipy.linalg.expm``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> s = ModeSystem(Mode.LINEAR, np.array([[-2.0]]), np.array([[2.0, 0, 0, 0]]),
+        ...                np.zeros((4, 5)), np.zeros((0, 5)), [], 0.0)
+        >>> w = np.array([1.0, 0, 0, 0])          # z' = 2 (1 - z): z(t) = 1 - exp(-2 t)
+        >>> bool(abs(s.flow(np.zeros(1), w, 0.1)[0] - (1 - np.exp(-0.2))) < 1e-16)
+        True
+        >>> bool(abs(s.flow(np.zeros(1), w, 5.0)[0] - (1 - np.exp(-10.0))) < 1e-15)   # expm
+        True
+        """
+        norm, scale, Q = self.taylor()
+        if norm * tau <= 1.0:
+            y = (tau ** np.arange(_TERMS)) @ (Q @ np.concatenate([z / scale, w]))
+            return y * scale
         # z and the constant forcing B w as one autonomous system [z, 1]' = M [z, 1]
         nz = z.size
         M = np.zeros((nz + 1, nz + 1))

@@ -9,8 +9,9 @@ exact zero-order-hold discretisation (:func:`motorlib.statespace.zoh`, scipy's
 ``cont2discrete``) of the active :class:`Mode`, computed once per mode; long runs of
 steps in one mode are evaluated at once by a prefix scan, and a step inside which
 the mode changes is split at the switching instant, found by
-``scipy.optimize.brentq`` on the exact solution. A limit can also be crossed and
-left again between two samples:
+``scipy.optimize.brentq`` on the exact solution (:meth:`motorlib.modes.ModeSystem.flow`:
+its Taylor series in balanced coordinates, or scipy's ``expm`` in a fast mode). A limit
+can also be crossed and left again between two samples:
 
 * in a mode with a time constant shorter than the step, by a kick: there the limits
   are also checked at 15 instants inside the steps that start a run or an input
@@ -366,8 +367,9 @@ class _Loop:
         """brentq on guard j of the exact solution over [0, T]: the instant and the state.
 
         The ends are known, and each state brentq visits is kept for the one it returns:
-        about five exact flows (scipy ``expm``) per instant; scipy's Newton and toms748
-        cost more (``benchmarks/bench_pid.py`` shows brentq's share of the run).
+        about five exact flows (:meth:`motorlib.modes.ModeSystem.flow`) per instant;
+        scipy's Newton and toms748 cost more (``benchmarks/bench_pid.py`` shows brentq's
+        share of the run).
         """
         nz = self.nz
         gz, gw = s.guards[j, :nz], s.guards[j, nz:] @ w

@@ -293,7 +293,7 @@ def autotune(plant: control.LTI | MotorParams, ctrl: PID | None = None,
     >>> res.stopped_by, res.cost < res.initial_cost, res.overshoot <= 5.0
     ('converged', True, True)
     >>> print(res.message)
-    converged after 42 simulations: no 0.5 % step on any axis lowers the cost (best 0.00198448)
+    converged after 44 simulations: no 0.5 % step on any axis lowers the cost (best 0.00198448)
     >>> print(ml.autotune(P, max_evals=5).message)
     max_evals after 5 simulations: the limit came before convergence (best 0.00687602)
     """
