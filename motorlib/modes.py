@@ -112,10 +112,11 @@ class ModeSystem:
     def taylor(self) -> tuple[float, np.ndarray, np.ndarray]:
         """The flow's Taylor series in balanced coordinates ``y = z / scale``.
 
-        ``scipy.linalg.matrix_balance`` scales the states by powers of two (exactly), so
-        that ``Ab = A / scale`` scaled has a norm near its eigenvalues: the loop's raw
-        ``||A||`` is 36/h for eigenvalues below 0.2/h. Returns ``||Ab||`` (inf-norm),
-        ``scale`` and the terms ``Q[k] = [Ab^k, Ab^(k-1) Bb] / k!`` over ``[y, w]``.
+        ``scipy.linalg.matrix_balance`` scales the states by powers of two (exactly):
+        ``Ab = S^-1 A S`` and ``Bb = S^-1 B`` with ``S = diag(scale)`` have norms near the
+        eigenvalues (the loop's raw ``||A||`` is 36/h for eigenvalues below 0.2/h, its
+        balanced one 0.2/h to 0.6/h). Returns ``||Ab||`` (inf-norm), ``scale`` and the
+        terms ``Q[k] = [Ab^k, Ab^(k-1) Bb] / k!`` over ``[y, w]``.
         """
         if self._series is None:
             nz = self.A.shape[0]
