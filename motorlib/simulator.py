@@ -111,6 +111,7 @@ class _Loop:
         scale = max([1.0] + [abs(x) for x in (ctrl.u_min, ctrl.u_max) if math.isfinite(x)])
         self.tol = 1e-7 * scale          # V (or rad for the error's sign)
         self.systems: dict[Mode, _System] = {}
+        self._shared: dict[bool, tuple] = {}
         self.n_events = 0
 
     def _unit(self, i: int) -> np.ndarray:
@@ -118,12 +119,16 @@ class _Loop:
         row[i] = 1.0
         return row
 
-    def _build(self, mode: Mode) -> _System:
+    def _signals(self, saturated: bool) -> tuple:
+        """The loop's signals as rows over ``[z, w]``, the same in every mode on the linear
+        side or at a limit (where u is the held input u_sat): r, the integral, u, y, v, e,
+        the plant's and the filter's rates, and the rate of v - I (computed once each)."""
+        if saturated in self._shared:
+            return self._shared[saturated]
         pl, c, n, nz = self.pl, self.ctrl, self.n, self.nz
-        side = mode.side
         X = np.zeros((n, nz + _NW))
         X[:, :n] = np.eye(n)
-        w0, d, us, one = (self._unit(nz + i) for i in range(_NW))
+        w0, d, us, _ = (self._unit(nz + i) for i in range(_NW))
         # held: r is the first input; linear: r is the last state and w0 its slope
         r, slope = (self._unit(nz - 1), w0) if self.linear_r else (w0, None)
         integral = self._unit(n)
@@ -140,7 +145,7 @@ class _Loop:
             a = a - c.kd * cax
             if self.linear_r:                     # the ramp's derivative; a held r has none
                 a = a + c.kd * c.bsd * slope
-        u = (a - self.ky * (cx + pl.Dd * d)) / (1 + self.ky * pl.D) if side == 0 else us
+        u = us if saturated else (a - self.ky * (cx + pl.Dd * d)) / (1 + self.ky * pl.D)
         y = cx + pl.D * u + pl.Dd * d
         v = a - self.ky * y
         e = r - y
@@ -152,6 +157,13 @@ class _Loop:
             slide_rate = slide_rate + v[n + 1] * dxf
         if self.linear_r:
             slide_rate = slide_rate + v[nz - 1] * slope
+        self._shared[saturated] = (slope, u, y, v, e, dx, dxf, slide_rate)
+        return self._shared[saturated]
+
+    def _build(self, mode: Mode) -> _System:
+        c, nz, side = self.ctrl, self.nz, mode.side
+        slope, u, y, v, e, dx, dxf, slide_rate = self._signals(side != 0)
+        one = self._unit(nz + _NW - 1)
         if mode.frozen:
             dI = np.zeros(nz + _NW)
         elif mode.sliding:
