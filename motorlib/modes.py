@@ -16,6 +16,8 @@ from enum import IntEnum
 import numpy as np
 import scipy.linalg
 
+from .statespace import zoh
+
 __all__ = ["Mode", "Row", "NW", "ModeSystem"]
 
 #: Inputs w = [r, d, u_sat, 1], constant over one sample step (zero-order hold).
@@ -129,6 +131,19 @@ class ModeSystem:
                 Q[k] = Ab @ Q[k - 1] / k
             self._series = (float(np.abs(Ab).sum(axis=1).max()), scale, Q)
         return self._series
+
+    def step(self, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """``Phi, Gam`` of one step of ``h`` s with the inputs held (zero-order hold):
+        the Taylor series of :meth:`taylor` where ``||Ab|| h <= 1``, otherwise
+        :func:`motorlib.statespace.zoh` (scipy's ``cont2discrete``)."""
+        norm, scale, Q = self.taylor()
+        if norm * h > 1.0:
+            return zoh(self.A, self.B, h)
+        nz = self.A.shape[0]
+        step = (h ** np.arange(_TERMS)) @ Q.reshape(_TERMS, -1)
+        step = step.reshape(nz, nz + NW) * scale[:, None]    # back from balanced: S [..] S^-1
+        step[:, :nz] /= scale
+        return step[:, :nz], step[:, nz:]
 
     def flow(self, z: np.ndarray, w: np.ndarray, tau: float) -> np.ndarray:
         """The state after ``tau`` s in this mode with the inputs held (exact).

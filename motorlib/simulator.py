@@ -5,8 +5,9 @@ filter as one augmented state) with the disturbance held between samples
 (zero-order hold) and the reference held or, ``r_between="linear"``, ramping from
 sample to sample (then it is one state more, driven by its slope). Between switches
 of the saturation the loop is linear and time-invariant: every sample step is the
-exact zero-order-hold discretisation (:func:`motorlib.statespace.zoh`, scipy's
-``cont2discrete``) of the active :class:`Mode`, computed once per mode; long runs of
+exact zero-order-hold discretisation of the active :class:`Mode`
+(:meth:`motorlib.modes.ModeSystem.step`: its Taylor series in a slow mode, else scipy's
+``cont2discrete``), computed once per mode; long runs of
 steps in one mode are evaluated at once by a prefix scan, and a step inside which
 the mode changes is split at the switching instant, found by
 ``scipy.optimize.brentq`` on the exact solution (:meth:`motorlib.modes.ModeSystem.flow`:
@@ -60,7 +61,7 @@ from .modes import ModeSystem as _System
 from .params import MotorParams
 from .pid import PID
 from .simresult import SimResult
-from .statespace import LinearPlant, as_plant, one_blas_thread, scan, zoh, zoh_inside
+from .statespace import LinearPlant, as_plant, one_blas_thread, scan, zoh_inside
 from .validation import finite_array, floats, sample_time
 
 __all__ = ["SimResult", "simulate", "Mode", "Row"]
@@ -206,12 +207,13 @@ class _Loop:
         """The mode with its one-step discretisation (computed once per mode)."""
         s = self.system(mode)
         if s.Phi is None:
-            s.Phi, s.Gam = zoh(s.A, s.B, self.h)
+            s.Phi, s.Gam = s.step(self.h)
         return self._with_inner(s)
 
     def _with_inner(self, s: _System) -> _System:
-        if s.fast is None:
-            s.fast = bool(s.A.size and np.abs(np.linalg.eigvals(s.A)).max() * self.h > 1)
+        if s.fast is None:          # |eigenvalue| <= ||Ab||: a small norm needs no eigvals
+            s.fast = bool(s.taylor()[0] * self.h > 1
+                          and np.abs(np.linalg.eigvals(s.A)).max() * self.h > 1)
         if s.fast and s.inner is None:              # the guards at the inner instants
             inner = s.guards[:, :self.nz] @ zoh_inside(s.A, s.B, self.h, _INNER)
             inner[:, :, self.nz:] += s.guards[:, self.nz:]

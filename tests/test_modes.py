@@ -93,3 +93,21 @@ def test_the_series_matches_expm_on_every_mode_the_simulator_builds():
                 size = max(np.abs(exact).max(), np.abs(z / scale).max())
                 assert np.abs(ours - exact).max() <= 1e-14 * size
     assert total / 2 < series < total      # both ways are tested, the series most
+
+
+def test_one_step_matches_scipys_zero_order_hold_on_every_mode():
+    from motorlib.statespace import zoh
+
+    kinds = set()
+    for loop in _loops():
+        for s in loop.systems.values():
+            norm, scale, _ = s.taylor()
+            kinds.add(norm * loop.h <= 1)
+            Phi, Gam = s.step(loop.h)
+            Phi_ref, Gam_ref = zoh(s.A, s.B, loop.h)
+            # balanced coordinates, where both are computed to rounding
+            assert np.abs((Phi - Phi_ref) / scale[:, None] * scale).max() <= 1e-14 * max(
+                1.0, np.abs(Phi_ref / scale[:, None] * scale).max())
+            assert np.abs((Gam - Gam_ref) / scale[:, None]).max() <= 1e-14 * max(
+                1.0, np.abs(Gam_ref / scale[:, None]).max())
+    assert kinds == {True, False}          # the series and scipy's zoh both answered
