@@ -149,7 +149,7 @@ class ModeSystem:
         """The state after ``tau`` s in this mode with the inputs held (exact).
 
         Where ``||Ab|| tau <= 1`` (:meth:`taylor`) the Taylor series, summed to 19 terms:
-        exact to rounding, and a quarter of the cost of a matrix exponential; otherwise
+        exact to rounding, and with no matrix exponential to compute; otherwise
         (a fast mode over a long step) ``scipy.linalg.expm``.
 
         Examples

@@ -85,8 +85,7 @@ def test_every_figure_cell_ends_by_showing_it(path):
     """A cell that leaves a pyplot figure open is drawn twice by the inline backend:
     matplotlib's post-execute ``draw_all`` renders it (a full Agg draw nobody sees),
     then the backend's flush renders it again for the PNG. ``plt.show()`` at the end
-    of the cell displays and closes it, so it is drawn once (issue 16: about a third
-    of a notebook's figure time)."""
+    of the cell displays and closes it, so it is drawn once (issue 16)."""
     cells = json.loads(path.read_text(encoding="utf-8"))["cells"]
     unshown = []
     for index, cell in enumerate(cells):
