@@ -12,9 +12,10 @@ time of the whole Run All (kernel start included) is printed beside it.
 
 Where a notebook's time goes is printed too, measured in the same runs: the main
 thread's CPU spent rendering figures (every ``print_figure``, the inline backend's PNG
-included; a cell prepended before the notebook wraps it) and the CPU of the threads
-Python does not know (OpenBLAS's workers, which spin for about 0.1 s after each LAPACK
-call wakes them; read from ``/proc``, so Linux only).
+included, and every layout run outside one, as ``motorlib.inline`` runs it: a cell
+prepended before the notebook wraps them) and the CPU of the threads Python does not
+know (OpenBLAS's workers, which spin for about 0.1 s after each LAPACK call wakes them;
+read from ``/proc``, so Linux only).
 
 Run: ``python benchmarks/bench_notebooks.py [--smoke]`` (smoke: one round of a two-cell
 notebook, one simulation and its figure, against the floor).
@@ -45,16 +46,25 @@ STUDENT_ENV = os.environ | {"MPLBACKEND": "module://matplotlib_inline.backend_in
 FIGURE_CLOCK = """\
 import time as _time
 import matplotlib.backend_bases as _backend_bases
+import matplotlib.layout_engine as _layout_engine
 _figures = [0, 0.0]
-_print_figure = _backend_bases.FigureCanvasBase.print_figure
-def _timed_print_figure(*args, **kwargs):
-    start = _time.thread_time()
-    try:
-        return _print_figure(*args, **kwargs)
-    finally:
-        _figures[0] += 1
-        _figures[1] += _time.thread_time() - start
-_backend_bases.FigureCanvasBase.print_figure = _timed_print_figure
+_depth = [0]
+def _clocked(method, counts):
+    def timed(*args, **kwargs):
+        start = _time.thread_time()
+        _depth[0] += 1
+        try:
+            return method(*args, **kwargs)
+        finally:
+            _depth[0] -= 1
+            if _depth[0] == 0:            # a layout inside print_figure is counted once
+                _figures[0] += counts
+                _figures[1] += _time.thread_time() - start
+    return timed
+_backend_bases.FigureCanvasBase.print_figure = _clocked(
+    _backend_bases.FigureCanvasBase.print_figure, 1)
+for _engine in (_layout_engine.ConstrainedLayoutEngine, _layout_engine.TightLayoutEngine):
+    _engine.execute = _clocked(_engine.execute, 0)
 """
 CPU_PROBE = """\
 import os, resource, threading

@@ -9,6 +9,9 @@ costs little beyond python-control, matplotlib and SciPy: the grader, the MAT re
 tool, the virtual rig and the lab runs simulated on it, the widgets (ipywidgets) and the
 diagrams (schemdraw), e.g. ``ml.grade``, ``ml.repair_mat``, ``ml.EXPERIMENTS``,
 ``ml.widgets``. The unit parser (pint) loads on the first ``ml.parse_quantity``.
+Inside IPython (a Jupyter kernel), importing it also renders laid-out figures with one
+draw (:mod:`motorlib.inline`) and keeps BLAS on one thread
+(:func:`motorlib.statespace.keep_blas_on_one_thread`).
 """
 
 from importlib import import_module
@@ -119,3 +122,11 @@ def __getattr__(name: str) -> object:
 
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY))
+
+
+# Inside IPython (a Jupyter kernel): figures laid out once and drawn once, BLAS on one thread
+from . import inline as _inline  # noqa: E402
+
+if _inline.shell() is not None:
+    _inline.install()
+    statespace.keep_blas_on_one_thread()

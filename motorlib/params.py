@@ -96,9 +96,18 @@ _SI_UNITS: dict[str, str] = {
 
 @cache
 def _ureg() -> pint.UnitRegistry:
+    """pint's registry, from pint's cache of its parsed unit definitions when it can.
+
+    The cache (pint's own, in the user's cache folder) loads in about a tenth of the time
+    parsing the definitions takes. Without a writable cache folder, or with a cache pint
+    cannot read, the definitions are parsed afresh: a cache never stops a parse.
+    """
     import pint
 
-    return pint.UnitRegistry()
+    try:
+        return pint.UnitRegistry(cache_folder=":auto:")
+    except Exception:                     # no cache folder, a cache from another pint, ...
+        return pint.UnitRegistry()
 
 
 def parse_quantity(name: str, text: str, si_unit: str | None = None) -> float:

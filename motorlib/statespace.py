@@ -33,7 +33,8 @@ import threadpoolctl
 
 from .params import MotorParams
 
-__all__ = ["LinearPlant", "as_plant", "zoh", "zoh_inside", "scan", "one_blas_thread"]
+__all__ = ["LinearPlant", "as_plant", "zoh", "zoh_inside", "scan", "one_blas_thread",
+           "keep_blas_on_one_thread"]
 
 
 @functools.cache
@@ -70,6 +71,19 @@ def one_blas_thread() -> Iterator[None]:
             yield
     finally:
         _limited = False
+
+
+def keep_blas_on_one_thread() -> None:
+    """Limit BLAS to one thread for the rest of the process.
+
+    ``import motorlib`` does this inside IPython (a Jupyter kernel). The workbook's
+    matrices are at most 8 x 8, so BLAS's worker threads only cost time: each LAPACK
+    call that wakes them (python-control's ``step_response`` calls ``expm``) leaves them
+    spinning for about 0.1 s of CPU. ``one_blas_thread`` blocks then cost nothing.
+    """
+    global _limited
+    _blas().limit(limits=1, user_api="blas")      # called, not entered: the limit stays
+    _limited = True
 
 
 def zoh(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:

@@ -219,3 +219,33 @@ def test_each_profile_is_its_printed_table_parsed():
     assert list(ml.params.PROFILES) == ["DCMCT", "QUBE-Servo 2", "QUBE-Servo 3"]
     assert [p for p, _ in ml.params.PROFILES.values()] == [
         ml.DCMCT, ml.QUBE_SERVO_2, ml.QUBE_SERVO_3]
+
+
+def _parse_in_fresh_process(cache_home):
+    """``parse_quantity`` in a new interpreter whose user cache folder is ``cache_home``."""
+    import os
+    import subprocess
+    import sys
+
+    script = ("import motorlib as ml; print(ml.parse_quantity('L', '0.82 mH'), "
+              "ml.parse_quantity('J_rotor', '1.16e-6 kg m^2'))")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          env=os.environ | {"XDG_CACHE_HOME": str(cache_home)}, timeout=600)
+    assert done.returncode == 0, done.stderr
+    return done.stdout.split()
+
+
+def test_pints_cache_is_used_and_never_stops_a_parse(tmp_path):
+    # the datasheet's 0.82 mH and 1.16e-6 kg m^2, in SI
+    expected = ["0.00082", "1.16e-06"]
+    assert _parse_in_fresh_process(tmp_path / "cache") == expected      # writes the cache
+    cached = sorted((tmp_path / "cache").rglob("*"))
+    assert any(path.is_file() for path in cached)
+    assert _parse_in_fresh_process(tmp_path / "cache") == expected      # reads it
+    for path in cached:                                   # a cache pint cannot read
+        if path.is_file():
+            path.write_bytes(b"not a pickle")
+    assert _parse_in_fresh_process(tmp_path / "cache") == expected
+    blocked = tmp_path / "a file"                          # no cache folder can be made
+    blocked.write_text("")
+    assert _parse_in_fresh_process(blocked / "cache") == expected
