@@ -3,11 +3,14 @@
 These read the notebook files only (no kernel); nbval executes them.
 """
 
+import base64
+import io
 import json
 import re
 from pathlib import Path
 
 import pytest
+from PIL import Image
 
 NOTEBOOKS = sorted((Path(__file__).parents[1] / "notebooks").glob("[0-9][0-9]*_*.ipynb"))
 # the notebooks reshaped by issue 14 so far (at most 45 cells, linked references); 01 follows
@@ -95,3 +98,21 @@ def test_every_figure_cell_ends_by_showing_it(path):
         if figures and lines[-1] != "plt.show()":
             unshown.append(index)
     assert unshown == []
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_every_stored_figure_fits_its_canvas(path):
+    """Each figure's PNG is the figure's own size (``<Figure size 900x350 ...>``): drawn
+    once by ``motorlib.inline``, with nothing across its edge. A title wider than the
+    figure, say, makes the inline backend widen the PNG to show it (drawn twice)."""
+    cells = json.loads(path.read_text(encoding="utf-8"))["cells"]
+    misfits = []
+    for index, cell in enumerate(cells):
+        for output in cell.get("outputs", []):
+            data = output.get("data", {})
+            size = re.match(r"<Figure size (\d+)x(\d+)", "".join(data.get("text/plain", "")))
+            if "image/png" in data and size:
+                png = Image.open(io.BytesIO(base64.b64decode(data["image/png"])))
+                if png.size != (int(size[1]), int(size[2])):
+                    misfits.append((index, png.size, size[0]))
+    assert misfits == []
