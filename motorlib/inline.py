@@ -69,7 +69,10 @@ def png(fig: Figure, original: Callable[..., str | None] = _ipython_png) -> str 
         return original(fig)
     if type(fig.canvas) is FigureCanvasBase:   # a closed figure (a widget's): give it
         FigureCanvasAgg(fig)                      # the inline backend's canvas to keep
-    engine.execute(fig)
+    try:
+        engine.execute(fig)
+    except ValueError:                    # matplotlib's own draw ignores these too
+        return original(fig)
     fig.set_layout_engine(None)           # no engine: print_figure skips its dry run
     try:
         data = original(fig, bbox_inches=None)

@@ -232,3 +232,16 @@ def test_a_closed_figure_a_widgets_is_drawn_once_too(monkeypatch):
     calls = _count_draws(monkeypatch)
     size = _pixels(inline.png(fig)).shape
     assert calls == {"draw": 1, "layout": 1} and size == (400, 600)
+
+
+def test_a_layout_that_fails_leaves_the_figure_to_ipythons_path(monkeypatch):
+    fig = _figure()
+
+    def failing(self, fig):
+        raise ValueError("cannot lay out")          # what matplotlib's Figure.draw ignores
+
+    monkeypatch.setattr(matplotlib.layout_engine.ConstrainedLayoutEngine, "execute", failing)
+    seen = []
+    inline.png(fig, original=lambda fig, **kwargs: seen.append(kwargs))
+    assert seen == [{}]
+    plt.close(fig)
