@@ -42,7 +42,7 @@ def _blas() -> threadpoolctl.ThreadpoolController:
     return threadpoolctl.ThreadpoolController()
 
 
-_limited = False          # inside a one_blas_thread block (the limit is process-wide too)
+_limited = False          # BLAS on one thread: in a one_blas_thread block, or kept there
 
 
 @contextlib.contextmanager
