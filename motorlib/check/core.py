@@ -125,7 +125,7 @@ def foreign_rig(label: str, params: MotorParams) -> CheckResult | None:
     >>> import motorlib as ml
     >>> foreign_rig("tau", ml.QUBE_SERVO_2) is None
     True
-    >>> _ = foreign_rig("tau", ml.DCMCT.with_(L=1.0))   # doctest: +ELLIPSIS
+    >>> _ = foreign_rig("tau", ml.DCMCT.with_(R=11.0))  # doctest: +ELLIPSIS
     FAIL tau: the rig given as params is not one of the workbook's ...
     """
     from ..params import PROFILES
