@@ -11,7 +11,7 @@ of the lab loop at 1 kHz, continuous PID) timed in the same run, interleaved:
 Printed above the rows, the exactness behind them: the digital loop's max |difference|
 from the per-sample law (DigitalPID every sample, through a callable disturbance that
 returns zero), and the weighted run's from the waveform relaxation it replaced
-(``tests/test_lab_sim.py::relaxed``, run to convergence and with the old 1e-6 rad
+(``tests/relaxation.py``, run to convergence and with the old 1e-6 rad
 stop); and a tuner-sized run (5 s), digital against continuous.
 """
 
@@ -28,7 +28,7 @@ import motorlib as ml
 from motorlib.statespace import one_blas_thread
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from test_lab_sim import relaxed  # noqa: E402  (the old relaxation, kept by the tests)
+from relaxation import relaxed  # noqa: E402  (the old relaxation, the tests' reference)
 
 PLANT = ml.first_order(common.K2, common.TAU2) * ml.integrator()
 DIGITAL = common.LAB_PID.with_(ts=1e-3)

@@ -12,10 +12,9 @@ which the test runs to convergence.
 import numpy as np
 import pytest
 import scipy.optimize
+from relaxation import TAU, K, relaxed
 
 import motorlib as ml
-
-K, TAU = 17.1, 0.080
 
 
 def test_balanced_pair_is_pure_inertia():
@@ -45,23 +44,6 @@ def test_single_weight_settles_where_gravity_balances_the_p_controller():
     settled = sim.position[np.searchsorted(sim.t, 12.0)]  # end of the first half period
     assert settled == pytest.approx(expected, abs=1e-4)
     assert settled < 1.0  # side A pulls the angle back from the target at +1 rad
-
-
-def relaxed(s, max_sweeps=30, K=K, tau=TAU, tol=1e-12):
-    """The old waveform relaxation: simulate with the gravity torque along the previous
-    run's angle until the angle changes by less than ``tol``; the angle (logged) and the
-    changes."""
-    p = ml.DCMCT
-    tau = tau * (p.J_total + sum(w.inertia for w in s.weights)) / p.J_total
-    plant, ctrl = ml.first_order(K, tau) * ml.integrator(), ml.virtual_lab.experiment_pid(s)
-    t = np.arange(round(s.duration / 1e-3)) * 1e-3
-    y, changes = np.zeros_like(t), []
-    while not changes or (changes[-1] >= tol and len(changes) < max_sweeps):
-        torque = -ml.G * sum(w.mass * w.radius * np.sin(y + w.angle) for w in s.weights)
-        new = ml.simulate(plant, ctrl, t, s.reference(t), disturbance=p.R / p.K * torque).y
-        changes.append(float(np.max(np.abs(new - y))))
-        y = new
-    return y[::10], changes
 
 
 @pytest.mark.parametrize("name", ["weights_1b", "weights_1a", "weights_2a_A10"])
