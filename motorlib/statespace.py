@@ -89,11 +89,11 @@ def keep_blas_on_one_thread() -> None:
 def zoh(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact zero-order-hold discretisation: ``x[k+1] = Phi x[k] + Gam u[k]``.
 
-    ``scipy.signal.cont2discrete`` (Van Loan's block exponential); the package
-    discretises a state-space model here, but for the simulator's slow modes (their
-    Taylor series, :meth:`motorlib.modes.ModeSystem.step`). It runs with :func:`one_blas_thread`:
-    with more, scipy's ``expm`` wakes the BLAS threads, which then spin for about
-    0.1 s of CPU after it returns.
+    ``scipy.signal.cont2discrete`` (Van Loan's block exponential). The package
+    discretises a state-space model here, except in the simulator's slow modes, which
+    sum their Taylor series (:meth:`motorlib.modes.ModeSystem.step`). It runs with
+    :func:`one_blas_thread`: with more threads, scipy's ``expm`` wakes the BLAS workers,
+    which then spin for about 0.1 s of CPU after it returns.
 
     Examples
     --------
