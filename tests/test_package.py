@@ -31,3 +31,14 @@ def test_modules_are_small_and_import_no_private_names_of_each_other():
                 private = [a.name for a in node.names if a.name.startswith("_")]
                 assert not private, \
                     f"{path.relative_to(PACKAGE)} imports {private} from .{node.module}"
+
+
+def test_readme_counts_and_lists_every_public_name():
+    import re
+
+    readme = (PACKAGE.parent / "README.md").read_text(encoding="utf-8")
+    counted = re.search(r"\(`ml\.__all__`, (\d+) names\)", readme)
+    assert counted and int(counted.group(1)) == len(ml.__all__)
+    table = readme[readme.index("| name | module | what it is |"):]
+    table = table[:table.index("\n\n")]
+    assert [name for name in ml.__all__ if f"`ml.{name}" not in table] == []
