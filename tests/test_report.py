@@ -11,7 +11,7 @@ from motorlib import report
 def _small_notebook(path):
     nb = nbformat.v4.new_notebook()
     nb.cells = [nbformat.v4.new_markdown_cell("The plant $P(s) = \\frac{K}{s(\\tau s + 1)}$."),
-                nbformat.v4.new_code_cell("print(1 + 1)")]
+                nbformat.v4.new_code_cell("print('ran-' + str(6 * 7))")]
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
                                  "language": "python"}
     nbformat.write(nb, path)
@@ -22,7 +22,7 @@ def test_report_html_loads_mathjax_from_the_build_folder(tmp_path):
     nb = _small_notebook(tmp_path / "01_small.ipynb")
     [page] = report.build([nb], tmp_path / "build")
     html = page.read_text(encoding="utf-8")
-    assert "2\n" in html or ">2<" in html or "2</pre>" in html        # it was executed
+    assert "ran-42" in html                   # it was executed (the source only holds 6 * 7)
     scripts = re.findall(r"<script[^>]*src=\"([^\"]*)\"", html)
     mathjax = [src for src in scripts if "mathjax" in src.lower()]
     assert mathjax == [report.MATHJAX_URL]
