@@ -347,13 +347,16 @@ def test_operating_point_and_rest_agree_on_a_linear_motor_and_the_lab_data():
     assert a.K == pytest.approx(b.K, rel=1e-3) and a.tau == pytest.approx(b.tau, rel=1e-3)
     assert abs(a.offset) < 0.01 * a.K          # rad/s: the line passes through the origin
     assert "y_op" in a.ci and "y_op" not in b.ci
-    # the bundled virtual velocity test (data/README.md: symmetric +/-2 V square wave)
-    # keeps its fit: K 17.11 rad/s/V, tau 0.0801 s either way
+    # the bundled virtual velocity test (a symmetric +/-2 V square wave): either way the fit
+    # lands where data/README.md says, within 0.1 % of the provided model's K and 2 % of its tau
     lab = ml.load_lab_data(ml.data_path("LabData.mat"))
     a = ml.fit_first_order(lab.t, lab.voltage, lab.motor)
     b = ml.fit_first_order(lab.t, lab.voltage, lab.motor, from_rest=True)
-    assert round(a.K, 2) == round(b.K, 2) == 17.11
-    assert round(a.tau, 4) == round(b.tau, 4) == 0.0801
+    K_provided, tau_provided = ml.virtual_lab.provided_model()
+    for fit in (a, b):
+        assert fit.K == pytest.approx(K_provided, rel=1e-3)
+        assert fit.tau == pytest.approx(tau_provided, rel=0.02)
+    assert a.K == pytest.approx(b.K, rel=1e-4) and a.tau == pytest.approx(b.tau, rel=1e-4)
     assert a.y0 == pytest.approx(b.y0, rel=1e-3)
 
 
