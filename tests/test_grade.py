@@ -246,10 +246,12 @@ def test_raw_output_never_reaches_the_terminal(graded):
 def test_a_notebook_killing_its_parent_spoils_nothing(graded):
     rows = graded["rows"]
     assert all(rows[s]["status"] == "ok" for s in ["alice", "bob", "fay", "oscar", "mallory"])
-    assert rows["kim"]["x"] in ("PASS", "")
-    # in the sandbox it cannot reach its parent and goes on; without it, its row says why
-    assert rows["kim"]["status"] in ("ok", "error: the grading process was killed by SIGKILL, "
-                                           "twice")
+    kim = rows["kim"]
+    if kim["isolation"] == "bwrap":       # in the sandbox it cannot reach its parent: goes on
+        assert (kim["status"], kim["x"]) == ("ok", "PASS")
+    else:                                 # without it, its row says why it has no result
+        assert (kim["status"], kim["x"]) == (
+            "error: the grading process was killed by SIGKILL, twice", "")
     assert list(graded["jobs"].iterdir()) == []          # no temporary folder left
 
 
