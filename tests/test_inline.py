@@ -186,9 +186,14 @@ def test_a_plain_script_keeps_its_figures_and_blas_threads():
             return [i["num_threads"] for i in threadpoolctl.threadpool_info()
                     if i["user_api"] == "blas"]
         import numpy, scipy.linalg
-        before = blas()
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig = plt.figure()
+        backend, before = matplotlib.get_backend(), blas()
         import motorlib, sys
         assert blas() == before, (before, blas())
+        assert plt.get_fignums() == [fig.number] and matplotlib.get_backend() == backend
         assert "IPython" not in sys.modules           # not imported by motorlib either
         print("ok")
     """)
