@@ -289,7 +289,7 @@ def autotune(plant: control.LTI | MotorParams, ctrl: PID | None = None,
     --------
     >>> import motorlib as ml
     >>> P = ml.first_order(17.49, 0.0815) * ml.integrator()
-    >>> res = ml.autotune(P)
+    >>> res = ml.autotune(P, time_budget=float("inf"))     # stopped by convergence alone
     >>> res.stopped_by, res.cost < res.initial_cost, res.overshoot <= 5.0
     ('converged', True, True)
     >>> print(res.message)

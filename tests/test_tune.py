@@ -21,12 +21,15 @@ def test_itae_of_a_first_order_step_is_tau_squared():
 
 
 def test_autotune_improves_on_the_hand_tuning_within_the_limits(model2):
-    res = ml.autotune(model2, max_evals=80, time_budget=20.0)
-    assert res.cost < res.initial_cost
-    assert res.overshoot <= 5.0 + 0.5
-    assert res.n_evals <= 80
+    # only max_evals may stop it (no time budget: the result must not depend on the machine)
+    res = ml.autotune(model2, max_evals=80, time_budget=math.inf)
+    assert res.stopped_by == "converged" and res.n_evals <= 80
+    assert res.cost < 0.05 * res.initial_cost          # the hand tuning's step overshoots 5 %
+    assert res.overshoot <= 5.0
     assert res.ctrl.u_max == 15.0 and res.ctrl.tf == LAB["tf"]
-    assert math.isfinite(res.itae)
+    t = ml.time_vector(3.75, 1e-3)                     # autotune's test: 1.5 square periods
+    run = ml.simulate(model2, res.ctrl, t, ml.square(t, 1.0, 0.4))
+    assert np.max(np.abs(run.u)) <= 15.0 and ml.itae(t, run.r, run.y) == pytest.approx(res.itae)
 
 
 def test_autotune_finds_the_itae_optimal_second_order_form():
@@ -40,7 +43,8 @@ def test_autotune_finds_the_itae_optimal_second_order_form():
     t = ml.time_vector(20.0, 2e-3)
     start = ml.PID(kp=0.2, ki=1e-7, kd=0.2, bsd=0.0, u_min=-math.inf, u_max=math.inf)
     res = ml.autotune(plant, start, t, np.ones_like(t), overshoot_max=100.0,
-                      bounds={"kp": (0.01, 1.0), "ki": (1e-8, 1e-7), "kd": (1e-3, 10.0)})
+                      bounds={"kp": (0.01, 1.0), "ki": (1e-8, 1e-7), "kd": (1e-3, 10.0)},
+                      time_budget=math.inf)
     assert res.stopped_by == "converged"
     assert res.ctrl.kp == 1.0
     assert res.ctrl.kd / math.sqrt(res.ctrl.kp) == pytest.approx(1.505, rel=0.01)
@@ -52,7 +56,7 @@ def test_autotune_converges_on_the_notebook_case():
     lab = ml.load_lab_data(ml.data_path("LabData.mat"))
     plant = ml.fit_first_order(lab.t, lab.voltage, lab.motor).model * ml.integrator()
     hand = ml.PID(**LAB)
-    res = ml.autotune(plant, hand, overshoot_max=5.0, max_evals=150, time_budget=600.0)
+    res = ml.autotune(plant, hand, overshoot_max=5.0, max_evals=150, time_budget=math.inf)
     assert res.stopped_by == "converged" and res.message.startswith("converged after")
     assert res.n_evals < 150
     assert res.itae <= 0.0019942 and res.overshoot <= 5.0

@@ -91,7 +91,7 @@ def test_tuner_moves_lines_resets_and_overlays(model2):
 
 
 def test_tuner_autotune_button_improves_itae(model2):
-    tuner = ml.widgets.PIDTuner(model2, kp=5.0, ki=0.2, kd=0.15, autotune_budget=1.0)
+    tuner = ml.widgets.PIDTuner(model2, kp=5.0, ki=0.2, kd=0.15, autotune_budget=math.inf)
     before = ml.itae(T, tuner.last["result"].r, tuner.last["result"].y)
     tuner.autotune_button.click()
     after = ml.itae(T, tuner.last["result"].r, tuner.last["result"].y)
