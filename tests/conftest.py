@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import control
@@ -20,6 +21,13 @@ LAB = dict(kp=5.0, ki=0.2, kd=0.15, tf=0.006)
 @pytest.fixture(scope="module")
 def model2() -> control.TransferFunction:
     return ml.first_order(K2, TAU2) * ml.integrator()
+
+
+def model1_poles(p):
+    """Roots of J L s^2 + (J R + b L) s + (b R + K^2) by the quadratic formula (closed form)."""
+    a, b, c = p.J_total * p.L, p.J_total * p.R + p.b * p.L, p.b * p.R + p.K**2
+    d = math.sqrt(b * b - 4 * a * c)
+    return [(-b + d) / (2 * a), (-b - d) / (2 * a)]
 
 
 def write_v73(path: Path, variables: dict[str, np.ndarray]) -> Path:

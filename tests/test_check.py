@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import model1_poles
 
 import motorlib as ml
 
@@ -36,13 +37,6 @@ def test_unit_slip_is_named_without_giving_the_answer(capsys):
     ml.check.close_to("L", 8.2e-5, 8.2e-4)
     out = capsys.readouterr().out
     assert "power of ten" in out and "8.2e-04" not in out and "0.00082" not in out
-
-
-def model1_poles(p):
-    """Roots of J L s^2 + (J R + b L) s + (b R + K^2) by the quadratic formula (closed form)."""
-    a, b, c = p.J_total * p.L, p.J_total * p.R + p.b * p.L, p.b * p.R + p.K**2
-    d = math.sqrt(b * b - 4 * a * c)
-    return [(-b + d) / (2 * a), (-b - d) / (2 * a)]
 
 
 def model1_roots(p):
@@ -433,7 +427,7 @@ def test_critical_gain_slipped(capsys):
 def test_derived_transfer_functions(capsys):
     # the reference is the closed form of Model 1 (CTMS "DC Motor Speed: System Modeling",
     # ctms.engin.umich.edu): Omega/V = K / ((J s + b)(L s + R) + K^2), Theta/V = that / s
-    sp = pytest.importorskip("sympy")
+    import sympy as sp
     s, J, b, K, R, L = sp.symbols("s J b K R L", positive=True)
     right = K / ((J * s + b) * (L * s + R) + K**2)
     check = ml.check.derived_transfer_functions

@@ -5,6 +5,7 @@ import matplotlib
 matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from conftest import model1_poles  # noqa: E402
 
 import motorlib as ml  # noqa: E402
 
@@ -18,7 +19,7 @@ def test_motor_step_update_matches_closed_forms():
     integral = np.concatenate([[0.0], np.cumsum(np.diff(out["t"]) *
                                                 (out["omega"][1:] + out["omega"][:-1]) / 2)])
     assert out["theta"] == pytest.approx(integral, abs=2e-4)
-    assert out["tau_dominant"] == pytest.approx(-1 / -12.28, rel=1e-3)
+    assert out["tau_dominant"] == pytest.approx(-1 / model1_poles(p)[0], rel=1e-9)
 
 
 def test_explorer_moves_lines_when_a_slider_moves():
