@@ -364,13 +364,12 @@ def test_in_place_loses_nothing(tmp_path_factory, files):
                 assert r.source.read_bytes() == before[r.source] and r.backup is None
 
 
-# --- the bundled recordings (data/ comes from the virtual-lab branch) ---
+# --- the bundled recordings ---
 
 def _bundled(sub: str) -> list[Path]:
     folder = ml.data_path(sub, must_exist=False)
     files = sorted(folder.glob("*.mat")) if folder.is_dir() else []
-    if not files:
-        pytest.skip(f"no bundled recordings in {folder} on this branch")
+    assert files, f"no bundled recordings in {folder}"
     return files
 
 
