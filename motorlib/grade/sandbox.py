@@ -69,7 +69,8 @@ def bwrap_works() -> bool:
 
     Examples
     --------
-    >>> isinstance(bwrap_works(), bool)
+    >>> import shutil
+    >>> bwrap_works() <= (shutil.which("bwrap") is not None)   # never True without bwrap
     True
     """
     path = shutil.which("bwrap")
