@@ -21,6 +21,7 @@ Examples
 from __future__ import annotations
 
 import math
+import re
 import warnings
 from dataclasses import dataclass, fields, replace
 from functools import cache
@@ -94,6 +95,11 @@ _SI_UNITS: dict[str, str] = {
 }
 
 
+#: the number that opens a quantity's text, and a unit's exponent (``m^2``, ``s**-1``)
+_NUMBER = re.compile(r"\s*[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
+_EXPONENT = re.compile(r"(?:\^|\*\*)\s*[+-]?\d+")
+
+
 @cache
 def _ureg() -> pint.UnitRegistry:
     """pint's registry, from pint's cache of its parsed unit definitions when it can.
@@ -127,12 +133,18 @@ def parse_quantity(name: str, text: str, si_unit: str | None = None) -> float:
     Raises
     ------
     ValueError
-        Unknown unit, unparsable text, or a unit of the wrong dimension.
+        Unknown unit, unparsable text (anything but one number, with a decimal point,
+        followed by its unit: pint would read "0,82 mH" as 0 and "2 2 ohm" as 4 ohm),
+        or a unit of the wrong dimension.
 
     Examples
     --------
     >>> parse_quantity("L", "0.82 mH")
     0.00082
+    >>> parse_quantity("L", "0,82 mH")
+    Traceback (most recent call last):
+    ...
+    ValueError: parameter 'L': '0,82 mH' is not a number and its unit (use '.' for decimals)
     >>> parse_quantity("R", "10.6 kg")
     Traceback (most recent call last):
     ...
@@ -142,6 +154,11 @@ def parse_quantity(name: str, text: str, si_unit: str | None = None) -> float:
         if name not in _SI_UNITS:
             raise ValueError(f"parameter {name!r}: no expected unit known; pass si_unit")
         si_unit = _SI_UNITS[name]
+    number = _NUMBER.match(text) if isinstance(text, str) else None
+    if (number is None or "," in text
+            or re.search(r"\d", _EXPONENT.sub("", text[number.end():]))):
+        comma = " (use '.' for decimals)" if isinstance(text, str) and "," in text else ""
+        raise ValueError(f"parameter {name!r}: {text!r} is not a number and its unit{comma}")
     import pint
 
     ureg = _ureg()
@@ -150,7 +167,8 @@ def parse_quantity(name: str, text: str, si_unit: str | None = None) -> float:
         q = ureg.Quantity(text)
     except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError) as err:
         raise ValueError(f"parameter {name!r}: unknown unit in {text!r} ({err})") from None
-    except (TypeError, ValueError, AttributeError, SyntaxError) as err:
+    except (TypeError, ValueError, AttributeError, SyntaxError, AssertionError,
+            ZeroDivisionError) as err:
         raise ValueError(
             f"parameter {name!r}: cannot read {text!r} as a number with a unit ({err})"
         ) from None

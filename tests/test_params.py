@@ -63,6 +63,25 @@ def test_unit_conversion(name, text, si):
     assert ml.parse_quantity(name, text) == pytest.approx(si)
 
 
+@pytest.mark.parametrize("text", ["0,82 mH", "1,5 mH", "2 2 ohm", "1 mH 2", "1/0 ohm", "mH",
+                                  "__import__('os') H", "", "1.16e-6 kg m^2 3"])
+def test_anything_but_one_number_and_its_unit_is_refused(text):
+    # pint alone reads "0,82 mH" as 0 H, "1,5 mH" as 15 mH and "2 2 ohm" as 4 ohm
+    with pytest.raises(ValueError, match=r"parameter 'L': .* is not a number and its unit"):
+        ml.parse_quantity("L", text)
+
+
+def test_a_decimal_comma_is_named():
+    with pytest.raises(ValueError, match=r"\(use '\.' for decimals\)"):
+        ml.parse_quantity("R", "10,6 ohm")
+
+
+@pytest.mark.parametrize("text, si", [("1.16e-6 kg m^2", 1.16e-6), ("1.16e-6 kg*m**2", 1.16e-6),
+                                      ("+.5 kg m^2", 0.5), ("2E-3 kg m ^ 2", 2e-3)])
+def test_exponents_and_signs_still_read(text, si):
+    assert ml.parse_quantity("J_rotor", text) == pytest.approx(si)
+
+
 def test_unknown_unit_names_the_parameter():
     with pytest.raises(ValueError, match=r"parameter 'L'.*unknown unit"):
         ml.parse_quantity("L", "0.82 mHenryz")
