@@ -80,7 +80,10 @@ class PID:
     tt : float, optional
         Tracking time constant :math:`T_t` of "backcalc" (s); default
         :math:`\sqrt{T_i T_d}` with :math:`T_i = k_p/k_i`, :math:`T_d = k_d/k_p`
-        (Astrom & Hagglund), or :math:`T_i` without a derivative term.
+        (Astrom & Hagglund), or :math:`T_i` without a derivative term. A digital PID
+        needs :math:`T_t \ge t_s`: each sample removes :math:`t_s/T_t` of the excess
+        :math:`v - u` from the integral, so a shorter :math:`T_t` overshoots the
+        correction every sample (and diverges below :math:`t_s/2`).
     ts : float, optional
         Controller sample time (s) for a digital PID (integrator by forward Euler,
         derivative filter by backward Euler, output held); None = continuous.
@@ -132,6 +135,11 @@ class PID:
                 if not (math.isfinite(value) and value > 0):
                     raise ValueError(f"PID: {name} must be None or a time > 0 s, got {value!r}")
                 object.__setattr__(self, name, value)
+        if self.ts is not None and self.antiwindup == "backcalc" and self.tracking_time < self.ts:
+            which = "tt" if self.tt is not None else "the default tt (sqrt(Ti Td), or Ti)"
+            raise ValueError(f"PID: {which} = {self.tracking_time:.3g} s is shorter than the "
+                             f"sample time ts = {self.ts:g} s: a digital back-calculation needs "
+                             f"tt >= ts (see tt)")
 
     @property
     def saturates(self) -> bool:

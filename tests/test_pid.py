@@ -45,3 +45,23 @@ def test_closed_loop_has_unit_dc_gain_and_the_characteristic_polynomial(model2):
 def test_pid_rejects_bad_settings(kwargs, match):
     with pytest.raises(ValueError, match=match):
         ml.PID(**kwargs)
+
+
+@pytest.mark.parametrize(("kwargs", "which"), [
+    (dict(kp=1.0, ki=1.0, tt=1e-4), "tt"),                      # set below one sample
+    (dict(kp=1e-4, ki=10.0), "the default tt"),                 # Ti = kp/ki = 10 us
+])
+def test_a_digital_back_calculation_needs_tt_of_at_least_one_sample(kwargs, which):
+    # the integral loses ts/tt of the excess v - u each sample: beyond 1 it overshoots, and
+    # beyond 2 (tt < ts/2) it grows: this run was all NaN before the check
+    with pytest.raises(ValueError, match=rf"PID: {which}.* = .* shorter than the sample time"):
+        ml.PID(antiwindup="backcalc", ts=1e-3, **kwargs)
+    ml.PID(antiwindup="backcalc", **kwargs)                    # continuous: exact, any tt
+    ml.PID(antiwindup="backcalc", ts=1e-3, **{**kwargs, "tt": 1e-3})
+
+
+def test_a_digital_back_calculation_with_tt_of_one_sample_settles(model2):
+    t = ml.time_vector(5.0, 1e-3)
+    res = ml.simulate(model2, ml.PID(kp=1.0, ki=1.0, antiwindup="backcalc", tt=1e-3, ts=1e-3),
+                      t, 100 * ml.step(t))
+    assert res.finite and res.y[-1] == pytest.approx(100.0, rel=0.05)
