@@ -19,6 +19,7 @@ Examples
 
 from __future__ import annotations
 
+import html
 import warnings
 
 import control
@@ -498,8 +499,15 @@ class PIDTuner:
         No redisplay: this is what a slider move costs before the figure is drawn.
         """
         values = {**self.values(), **changes}
-        out = pid_tuner_update(self.plant, self.t, u_limit=self.u_limit,
-                               output=self.output, **values)
+        try:
+            out = pid_tuner_update(self.plant, self.t, u_limit=self.u_limit,
+                                   output=self.output, **values)
+        except ValueError as err:     # values the loop cannot run, e.g. tt < ts digitally
+            if not self.last:         # the starting values themselves: the caller's to fix
+                raise
+            self.info.value = (f"<pre>{html.escape(str(err))}\n"
+                               "(the figure still shows the last values that ran)</pre>")
+            return self.last
         res, comparison = out["result"], out["comparison"]
         self.line_r.set_ydata(res.r)
         self.line_y.set_ydata(res.y)

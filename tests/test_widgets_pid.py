@@ -167,3 +167,17 @@ def test_digital_switch_is_a_starting_value_and_resets(model2):
     tuner.sliders["digital"].value = False
     tuner.reset()
     assert tuner.sliders["digital"].value and tuner.line_cmp.get_visible()
+
+
+def test_tuner_names_values_it_cannot_run_and_keeps_the_last_run(model2):
+    tuner = ml.widgets.PIDTuner(model2, antiwindup="backcalc", digital=True, kp=1.0, ki=1.0)
+    ran = tuner.last
+    tuner.set_values(kp=0.01, ki=50.0)          # Ti = 0.2 ms, shorter than the 1 ms sample
+    assert tuner.last is ran
+    assert "shorter than the sample time" in tuner.info.value
+    assert "last values that ran" in tuner.info.value
+    tuner.set_values(kp=1.0)                    # Ti = 20 ms again: it runs
+    assert tuner.last is not ran and "<pre>" in tuner.info.value
+    assert "shorter" not in tuner.info.value
+    with pytest.raises(ValueError, match="shorter than the sample time"):
+        ml.widgets.PIDTuner(model2, antiwindup="backcalc", digital=True, kp=0.01, ki=50.0)
