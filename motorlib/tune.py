@@ -340,7 +340,11 @@ def autotune(plant: control.LTI | MotorParams, ctrl: PID | None = None,
             raise _BudgetSpent("max_evals")
         if seen and time.perf_counter() - t0 > time_budget:
             raise _BudgetSpent("time_budget")
-        c = ctrl.with_(**dict(zip(names, gains.tolist(), strict=True)))
+        try:
+            c = ctrl.with_(**dict(zip(names, gains.tolist(), strict=True)))
+        except ValueError:                      # gains the PID refuses (a digital tt < ts)
+            seen[key] = 1e12
+            return 1e12
         res = simulate(plant, c, t, r, output=output)
         if res.finite:
             j, over = itae(t, r, res.y), _step_overshoot(t, r, res.y)

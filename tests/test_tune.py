@@ -126,3 +126,27 @@ def test_autotune_rejects_bad_arguments(model2):
 def test_autotune_stays_in_its_box(model2):
     res = ml.autotune(model2, bounds={"kp": (1.0, 8.0)}, max_evals=40)
     assert 1.0 <= res.ctrl.kp <= 8.0          # a gain at its bound is the bound itself
+
+
+def test_autotune_steps_over_gains_a_digital_back_calculation_refuses(model2):
+    # ts = 10 ms: a tracking time sqrt(Ti Td) = sqrt(kd/ki) below it is refused by ml.PID,
+    # so the search must treat those gains as infeasible rather than stop on the error; the
+    # start's is 14 ms, one step from the refused region
+    start = ml.PID(kp=5.0, ki=5.0, kd=1e-3, tf=0.006, antiwindup="backcalc", ts=0.01)
+    refused = []
+    with_ = ml.PID.with_
+
+    def counted(self, **changes):
+        try:
+            return with_(self, **changes)
+        except ValueError:
+            refused.append(changes)
+            raise
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(ml.PID, "with_", counted)
+        res = ml.autotune(model2, start, bounds={"kd": (1e-4, 1e-2), "ki": (1e-3, 1e3)},
+                          max_evals=80, time_budget=math.inf)
+    assert refused                                  # the search did reach refused gains
+    assert res.stopped_by == "converged"
+    assert res.ctrl.tracking_time >= 0.01 and res.cost < res.initial_cost
