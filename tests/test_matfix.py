@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.io
 from conftest import write_v73
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -395,3 +396,36 @@ def test_bundled_raw_files_repair_and_equal_their_sources(tmp_path):
         exp, orig = ml.load_experiment(r.output), ml.load_experiment(r.source)
         np.testing.assert_array_equal(exp.position, orig.position)
         np.testing.assert_array_equal(exp.reference, orig.reference)
+
+
+def test_repair_files_takes_one_path_as_one_input(tmp_path):
+    src = tmp_path / "runs"
+    src.mkdir()
+    scipy.io.savemat(src / "1a weights.mat", {"v": np.ones(3)})
+    # a str is one folder, not a sequence of one-letter paths (which once scanned "/")
+    for one in (str(src), src):
+        out = tmp_path / f"out_{type(one).__name__}"
+        [result] = ml.repair_files(one, out=out, progress=False)
+        assert result.status != "failed" and result.output.parent == out
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    (dict(in_place="no"), "in_place must be True or False"),
+    (dict(force=1), "force must be True or False"),
+    (dict(dry_run="yes"), "dry_run must be True or False"),
+    (dict(progress="off"), "progress must be None, True or False"),
+])
+def test_repair_files_refuses_flags_that_are_not_bools(tmp_path, kwargs, match):
+    src = tmp_path / "a b.mat"
+    scipy.io.savemat(src, {"v": np.ones(3)})
+    before = src.read_bytes()
+    out = None if "in_place" in kwargs else tmp_path / "out"
+    with pytest.raises(ValueError, match=match):
+        ml.repair_files([src], out=out, **kwargs)
+    assert src.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["a b.mat"]
+
+
+@pytest.mark.parametrize("inputs", [None, 3, [None], [b"a.mat"]])
+def test_repair_files_names_inputs_that_are_not_paths(tmp_path, inputs):
+    with pytest.raises(ValueError, match="repair_files: inputs must be"):
+        ml.repair_files(inputs, out=tmp_path / "out")

@@ -500,7 +500,8 @@ def _out_folder(out: str | os.PathLike, dry_run: bool) -> Path:
 
 
 
-def repair_files(inputs: Iterable[str | os.PathLike], out: str | os.PathLike | None = None,
+def repair_files(inputs: str | os.PathLike | Iterable[str | os.PathLike],
+                 out: str | os.PathLike | None = None,
                  in_place: bool = False, dry_run: bool = False, force: bool = False,
                  progress: bool | None = None) -> list[RepairResult]:
     """Repair files and folders of .mat files (what ``python -m motorlib.matfix`` runs).
@@ -515,8 +516,8 @@ def repair_files(inputs: Iterable[str | os.PathLike], out: str | os.PathLike | N
 
     Parameters
     ----------
-    inputs : iterable of path-like
-        Files and folders.
+    inputs : path-like or iterable of path-like
+        Files and folders (one path alone is one input, not a sequence of characters).
     out : path-like, optional
         Output folder (created if missing, except in a dry run).
     in_place : bool
@@ -538,7 +539,8 @@ def repair_files(inputs: Iterable[str | os.PathLike], out: str | os.PathLike | N
     ------
     ValueError
         Neither or both of ``out`` and ``in_place``; ``out`` is a file, or cannot
-        be created or written to.
+        be created or written to; ``inputs`` holds something that is not a path, or a
+        flag is not True or False.
 
     Examples
     --------
@@ -553,6 +555,20 @@ def repair_files(inputs: Iterable[str | os.PathLike], out: str | os.PathLike | N
     """
     from tqdm.auto import tqdm
 
+    for flag, value in (("in_place", in_place), ("dry_run", dry_run), ("force", force)):
+        if not isinstance(value, bool):       # "no" would count as True: a repair in place
+            raise ValueError(f"repair_files: {flag} must be True or False, got {value!r}")
+    if progress is not None and not isinstance(progress, bool):
+        raise ValueError(f"repair_files: progress must be None, True or False, got {progress!r}")
+    if isinstance(inputs, (str, os.PathLike)):
+        inputs = [inputs]
+    elif not isinstance(inputs, Iterable):
+        raise ValueError(f"repair_files: inputs must be a path or a list of paths (files and "
+                         f"folders), got {type(inputs).__name__}")
+    inputs = list(inputs)
+    bad = [item for item in inputs if not isinstance(item, (str, os.PathLike))]
+    if bad:
+        raise ValueError(f"repair_files: inputs must be paths (files and folders), got {bad[0]!r}")
     if (out is None) == (not in_place):
         raise ValueError("give exactly one of out (an output folder) and in_place=True")
     files, results, any_folder = _expand(inputs)
