@@ -27,7 +27,7 @@ from .progress import Status
 from .signals import square, time_vector
 from .simulator import simulate
 from .statespace import as_plant
-from .validation import finite_array, sample_time
+from .validation import finite_array, sample_time, vector
 
 __all__ = ["itae", "AutotuneResult", "AUTOTUNE_BOUNDS", "autotune"]
 
@@ -52,10 +52,14 @@ def itae(t: object, r: object, y: object) -> float:
     >>> round(ml.itae(t, np.ones_like(t), 1 - np.exp(-t)), 4)   # int t e^-t dt = 1
     1.0
     """
-    t, r, y = (np.asarray(a, dtype=float) for a in (t, r, y))
-    if not (t.shape == r.shape == y.shape and t.ndim == 1):
+    t, r, y = (vector(a, name) for a, name in ((t, "t"), (r, "r"), (y, "y")))
+    if not t.shape == r.shape == y.shape:
         raise ValueError(f"t, r and y must be 1-D of the same length, got shapes "
                          f"{t.shape}, {r.shape}, {y.shape}")
+    if t.size < 2:
+        raise ValueError(f"t must hold at least 2 times (s), got {t.size}")
+    if not np.all(np.diff(t) > 0):
+        raise ValueError("t must be strictly increasing (s)")
     total = 0.0
     for a, b in _segments(r):
         b = min(b + 1, t.size)                 # the piece runs up to the next change

@@ -150,3 +150,16 @@ def test_autotune_steps_over_gains_a_digital_back_calculation_refuses(model2):
     assert refused                                  # the search did reach refused gains
     assert res.stopped_by == "converged"
     assert res.ctrl.tracking_time >= 0.01 and res.cost < res.initial_cost
+
+
+@pytest.mark.parametrize(("t", "r", "y", "match"), [
+    ([0.0, 1.0, 2.0], [1.0, 1.0, 1.0], [0.0, np.nan, 1.0], "y contains NaN"),
+    ([2.0, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 0.5, 1.0], "t must be strictly increasing"),
+    ([], [], [], "at least 2 times"),
+    ([0.0, 1.0], "r", [0.0, 1.0], "r must hold numbers"),
+    ([0.0, 1.0], [1.0, 1.0], [0.0, 1.0, 2.0], "same length"),
+])
+def test_itae_names_what_is_wrong(t, r, y, match):
+    # NaN gave nan, a decreasing t a positive number, and [] an IndexError
+    with pytest.raises(ValueError, match=match):
+        ml.itae(t, r, y)
