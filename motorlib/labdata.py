@@ -394,6 +394,9 @@ def _experiment(p: Path, fmt: str, name: str, signals: list[np.ndarray],
         time_from = time_name
     else:
         time, time_from = dt * np.arange(signals[0].size), "sample time"
+    if time.size < 2:
+        raise ValueError(f"{p}: {time.size} sample(s); a recording needs at least 2 (its "
+                         f"sample time comes from them)")
     extra = {r: _frozen(signals[i]) for r, i in roles.items() if r in ("input", "error")}
     exp = Experiment(
         name=p.stem,

@@ -317,3 +317,12 @@ def test_a_unit_that_is_not_the_roles_is_refused(tmp_path):
     with pytest.raises(ValueError, match=r"run.csv: column 'Time \(min\)' \(the time\) is "
                                          r"in 'min'; expected one of s, sec, ms"):
         ml.load_experiment(path)
+
+
+@pytest.mark.parametrize("rows", ["0.0,1.0,0.5\n", ""])
+def test_a_table_of_fewer_than_two_rows_is_refused(tmp_path, rows):
+    # one row once loaded with dt = nan
+    path = tmp_path / "short.csv"
+    path.write_text("t,r,y\n" + rows)
+    with pytest.raises(ValueError, match=r"short\.csv"):
+        ml.load_experiment(path)
