@@ -35,6 +35,7 @@ from .models import first_order
 from .params import DCMCT, G, MotorParams
 from .pid import integrator
 from .simulator import simulate
+from .validation import number, positive
 from .virtual_lab import ExperimentSettings, experiment_pid, experiment_settings
 
 __all__ = ["simulate_experiment"]
@@ -63,7 +64,13 @@ def simulate_experiment(experiment: str | ExperimentSettings, K: float, tau: flo
         the model, the controller and the voltage ``u``.
     """
     s = experiment_settings(experiment)
-    if not (math.isfinite(dt) and math.isfinite(log_dt) and 0 < dt <= log_dt):
+    K, tau = number("simulate_experiment: K", K), positive("simulate_experiment: tau", tau)
+    dt = positive("simulate_experiment: dt", dt)
+    log_dt = positive("simulate_experiment: log_dt", log_dt)
+    if not isinstance(params, MotorParams):
+        raise ValueError(f"simulate_experiment: params must be a MotorParams (e.g. ml.DCMCT), "
+                         f"got {type(params).__name__}")
+    if not dt <= log_dt:
         raise ValueError(f"need 0 < dt <= log_dt, got dt={dt!r}, log_dt={log_dt!r}")
     every = round(log_dt / dt)
     if not math.isclose(every * dt, log_dt, rel_tol=1e-9):

@@ -28,6 +28,7 @@ Examples
 from __future__ import annotations
 
 import math
+import numbers
 import os
 import warnings
 from collections.abc import Mapping, Sequence
@@ -270,7 +271,8 @@ def load_experiment(
     ({'time': 0, 'reference': 1, 'position': 2}, 1.0, 0.002)
     """
     p = existing_file(path)
-    if not (math.isfinite(dt) and dt > 0):
+    if (isinstance(dt, bool) or not isinstance(dt, numbers.Real)
+            or not (math.isfinite(dt) and dt > 0)):
         raise ValueError(f"dt must be a finite sample time > 0 in s, got {dt!r}")
     if p.suffix.lower() in _TEXT_SUFFIXES:
         return _text_experiment(p, columns, dt)

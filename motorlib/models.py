@@ -23,6 +23,7 @@ Examples
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import control
@@ -99,6 +100,9 @@ def first_order(K: float, tau: float) -> control.TransferFunction:
     >>> ml.first_order(17.5, 0.08).poles()
     array([-12.5+0.j])
     """
+    for name, value in (("K", K), ("tau", tau)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise ValueError(f"first_order: {name} must be a number, got {value!r}")
     if not math.isfinite(K):
         raise ValueError(f"first_order: K must be a finite gain, got {K!r}")
     if not (math.isfinite(tau) and tau > 0):

@@ -64,3 +64,15 @@ def test_metadata_and_bad_input():
         ml.simulate_experiment("nope", K, TAU)
     with pytest.raises(ValueError, match="log_dt .* whole multiple of dt"):
         ml.simulate_experiment("no_weights", K, TAU, dt=0.003)
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    (dict(K="17.5"), "simulate_experiment: K must be a number"),
+    (dict(tau=-0.08), "simulate_experiment: tau must be a finite number > 0"),
+    (dict(dt="0.001"), "simulate_experiment: dt must be a number"),
+    (dict(params=None), "params must be a MotorParams"),
+])
+def test_simulate_experiment_names_a_bad_argument(kwargs, match):
+    args = {"K": 17.5, "tau": 0.08, **kwargs}
+    with pytest.raises(ValueError, match=match):
+        ml.simulate_experiment("no_weights", args.pop("K"), args.pop("tau"), **args)

@@ -122,3 +122,10 @@ def test_pole_summary(ctms):
 def test_models_reject_non_params():
     with pytest.raises(ValueError, match="must be a motorlib.MotorParams"):
         ml.velocity_tf({"R": 1.0})
+
+
+@pytest.mark.parametrize(("K", "tau", "match"), [("1", 0.1, "K must be a number"),
+                                                 (1.0, None, "tau must be a number")])
+def test_first_order_names_an_argument_that_is_no_number(K, tau, match):
+    with pytest.raises(ValueError, match=f"first_order: {match}"):
+        ml.first_order(K, tau)

@@ -326,3 +326,8 @@ def test_a_table_of_fewer_than_two_rows_is_refused(tmp_path, rows):
     path.write_text("t,r,y\n" + rows)
     with pytest.raises(ValueError, match=r"short\.csv"):
         ml.load_experiment(path)
+
+
+def test_a_sample_time_that_is_no_number_is_named():
+    with pytest.raises(ValueError, match="dt must be a finite sample time > 0 in s, got '0.01'"):
+        ml.load_experiment(ml.data_path("lab", "no_weights.mat"), dt="0.01")
