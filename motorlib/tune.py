@@ -13,8 +13,9 @@ Examples
 from __future__ import annotations
 
 import math
+import numbers
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import control
@@ -27,7 +28,7 @@ from .progress import Status
 from .signals import square, time_vector
 from .simulator import simulate
 from .statespace import as_plant
-from .validation import finite_array, sample_time, vector
+from .validation import finite_array, number, sample_time, vector
 
 __all__ = ["itae", "AutotuneResult", "AUTOTUNE_BOUNDS", "autotune"]
 
@@ -304,27 +305,39 @@ def autotune(plant: control.LTI | MotorParams, ctrl: PID | None = None,
     ctrl = PID(kp=5.0, ki=0.2, kd=0.15, tf=0.006) if ctrl is None else ctrl
     if not isinstance(ctrl, PID):
         raise ValueError(f"ctrl must be a motorlib.PID, got {type(ctrl).__name__}")
-    if t is None:
+    if t is None and r is None:
         t = time_vector(3.75, 1e-3)
-        r = square(t, 1.0, 0.4) if r is None else r
-    if r is None:
+        r = square(t, 1.0, 0.4)
+    elif r is None:
         raise ValueError("r must be given when t is given")
+    elif t is None:
+        raise ValueError("t must be given with r (r's times, s)")
     sample_time(t)
     t = np.asarray(t, dtype=float)
     r = finite_array(np.asarray(r, dtype=float), "r")
     if r.shape != t.shape:
         raise ValueError(f"r must have the same length as t ({t.size}), got shape {r.shape}")
-    if not (math.isfinite(overshoot_max) and overshoot_max >= 0):
-        raise ValueError(f"overshoot_max must be a percentage >= 0, got {overshoot_max!r}")
-    if max_evals < 1 or not time_budget > 0:
-        raise ValueError("max_evals must be >= 1 and time_budget > 0 s")
+    overshoot_max = number("overshoot_max (a percentage)", overshoot_max, minimum=0)
+    if isinstance(max_evals, bool) or not isinstance(max_evals, numbers.Integral) or max_evals < 1:
+        raise ValueError(f"max_evals must be a whole number >= 1, got {max_evals!r}")
+    if (isinstance(time_budget, bool) or not isinstance(time_budget, numbers.Real)
+            or not time_budget > 0):
+        raise ValueError(f"time_budget must be a time > 0 s (inf for none), got {time_budget!r}")
     if not 0 < xtol < 1:
         raise ValueError(f"xtol must be in (0, 1) (a relative change of the gains), "
                          f"got {xtol!r}")
     as_plant(plant, output, "voltage")         # a bad plant fails here, not in the loop
     names = ["kp", "ki", "kd"] + (["tf"] if tune_tf else [])
+    if bounds is not None and not isinstance(bounds, Mapping):
+        raise ValueError(f"bounds must be a dict of name: (low, high), e.g. "
+                         f"{{'kp': (0.1, 50.0)}}, got {type(bounds).__name__}")
     box = {**AUTOTUNE_BOUNDS, **(bounds or {})}
-    for name, (lo, hi) in box.items():
+    for name, limits in box.items():
+        try:
+            lo, hi = (float(x) for x in limits)
+        except (TypeError, ValueError):
+            raise ValueError(f"bounds: {name!r} must be a (low, high) pair, "
+                             f"got {limits!r}") from None
         if name not in AUTOTUNE_BOUNDS or not 0 < lo < hi:
             raise ValueError(f"bounds: {name!r} must be one of {sorted(AUTOTUNE_BOUNDS)} with "
                              f"0 < low < high, got {(lo, hi)!r}")

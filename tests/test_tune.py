@@ -115,9 +115,9 @@ def test_autotune_rejects_bad_arguments(model2):
         ml.autotune(model2, bounds={"kp": (2.0, 1.0)})
     with pytest.raises(ValueError, match="xtol must be in"):
         ml.autotune(model2, xtol=0.0)
-    with pytest.raises(ValueError, match="max_evals must be >= 1"):
+    with pytest.raises(ValueError, match="max_evals must be a whole number >= 1"):
         ml.autotune(model2, max_evals=0)
-    with pytest.raises(ValueError, match="time_budget > 0"):
+    with pytest.raises(ValueError, match="time_budget must be a time > 0 s"):
         ml.autotune(model2, time_budget=0.0)
     with pytest.raises(ValueError, match="ctrl must be a motorlib.PID"):
         ml.autotune(model2, ctrl={"kp": 1.0})
@@ -163,3 +163,17 @@ def test_itae_names_what_is_wrong(t, r, y, match):
     # NaN gave nan, a decreasing t a positive number, and [] an IndexError
     with pytest.raises(ValueError, match=match):
         ml.itae(t, r, y)
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    (dict(overshoot_max="5"), "overshoot_max .* must be a number"),
+    (dict(max_evals="3"), "max_evals must be a whole number >= 1"),
+    (dict(max_evals=2.5), "max_evals must be a whole number >= 1"),
+    (dict(time_budget="10"), "time_budget must be a time > 0 s"),
+    (dict(bounds={"kp": 5}), "bounds: 'kp' must be a \\(low, high\\) pair"),
+    (dict(bounds=[("kp", (0.1, 5.0))]), "bounds must be a dict"),
+    (dict(r=np.ones(3751)), "t must be given with r"),
+])
+def test_autotune_names_a_bad_argument(model2, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ml.autotune(model2, **kwargs)
