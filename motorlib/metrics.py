@@ -34,6 +34,7 @@ Examples
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -382,6 +383,9 @@ def metrics_table(runs: dict[str, dict], units: str = "rad") -> str:
     peak voltage (V)           2         2       same
     IAE (rad s)                1         0.5     -50 % better
     """
+    if not isinstance(runs, Mapping) or not all(isinstance(m, Mapping) for m in runs.values()):
+        raise ValueError("metrics_table: runs must be a dict of name: metrics dict, e.g. "
+                         "{'hand-tuned': res.metrics()}")
     names = list(runs)
     header = ["metric", *names] + (["change"] if len(names) == 2 else [])
     lines = [header]

@@ -194,3 +194,14 @@ def test_tracking_metrics_bad_input():
         ml.tracking_metrics(t, np.ones(10), np.ones(11))
     with pytest.raises(ValueError, match="no full edge"):
         ml.tracking_metrics(t, ml.step(t, start=0.5), np.ones(11))
+
+
+def test_metrics_table_says_what_it_takes():
+    t = ml.time_vector(1.0, 1e-3)
+    res = ml.simulate(ml.first_order(17.5, 0.08) * ml.integrator(), ml.PID(kp=1.0), t,
+                      ml.step(t))
+    # a SimResult in place of its metrics once gave "argument of type ... is not iterable"
+    for runs in (["a"], {"run": None}, {"run": res}, res):
+        with pytest.raises(ValueError, match=r"runs must be a dict of name: metrics dict"):
+            ml.metrics_table(runs)
+    assert "IAE (rad s)" in ml.metrics_table({"run": res.metrics()})

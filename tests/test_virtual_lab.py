@@ -296,3 +296,12 @@ def test_generate_refuses_a_file_as_folder(tmp_path: Path) -> None:
     path.write_text("x")
     with pytest.raises(ValueError, match="not a folder"):
         vl.generate_dataset(path)
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    (dict(seed="1"), "seed must be a whole number >= 0"), (dict(seed=1.5), "seed must be"),
+    (dict(seed=-1), "seed must be"), (dict(rig=ml.DCMCT), "rig must be a motorlib.virtual_lab.Rig"),
+])
+def test_run_experiment_names_a_bad_seed_or_rig(kwargs, match):
+    with pytest.raises(ValueError, match=f"run_experiment: {match}"):
+        ml.run_experiment("no_weights", **kwargs)

@@ -502,7 +502,8 @@ def run_experiment(
     Raises
     ------
     ValueError
-        Unknown experiment name (the message lists the known ones).
+        Unknown experiment name (the message lists the known ones); a seed that is not
+        a whole number >= 0; a rig that is not a :class:`Rig`.
 
     Examples
     --------
@@ -516,6 +517,11 @@ def run_experiment(
 no_weights, weights_1a, ...
     """
     s = experiment_settings(experiment)
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise ValueError(f"run_experiment: seed must be a whole number >= 0, got {seed!r}")
+    if not isinstance(rig, Rig):
+        raise ValueError(f"run_experiment: rig must be a motorlib.virtual_lab.Rig (e.g. "
+                         f"ml.virtual_lab.RIG), got {type(rig).__name__}")
     every = round(rig.control_rate / rig.log_rate)
     n_log = int(round(s.duration * rig.log_rate))
     n_ticks = n_log * every
