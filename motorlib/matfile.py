@@ -111,7 +111,7 @@ def existing_file(path: str | os.PathLike) -> Path:
     FileNotFoundError
         No such file.
     ValueError
-        A folder or special file (the message names it).
+        A folder or special file (the message names it), or ``path`` is no path.
 
     Examples
     --------
@@ -121,6 +121,8 @@ def existing_file(path: str | os.PathLike) -> Path:
     ...
     ValueError: ...: expected a .mat file, got a folder or special file
     """
+    if not isinstance(path, (str, os.PathLike)) or path == "":
+        raise ValueError(f"expected the path of a file, got {path!r}")
     p = Path(path)
     if not p.exists():
         raise FileNotFoundError(f"no such file: {p}")

@@ -453,3 +453,11 @@ def test_two_variables_for_one_role_are_refused_not_one_picked(tmp_path):
         ("T", 0.02 * k)])
     with pytest.raises(ValueError, match=r"2 time vectors \('t', 'T'\)"):
         ml.load_experiment(run)
+
+
+@pytest.mark.parametrize("path", [None, 3, ["a.mat"], ""])
+def test_a_path_that_is_no_path_is_named(path):
+    # None, an int and a list gave pathlib's TypeError; "" read as the folder "."
+    for load in (ml.load_experiment, ml.load_lab_data, ml.read_mat_variables):
+        with pytest.raises(ValueError, match="expected the path of a file, got"):
+            load(path)
