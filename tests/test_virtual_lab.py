@@ -305,3 +305,10 @@ def test_generate_refuses_a_file_as_folder(tmp_path: Path) -> None:
 def test_run_experiment_names_a_bad_seed_or_rig(kwargs, match):
     with pytest.raises(ValueError, match=f"run_experiment: {match}"):
         ml.run_experiment("no_weights", **kwargs)
+
+
+@pytest.mark.parametrize("weights", [ml.Weight(ml.virtual_lab.BRASS, ml.virtual_lab.SIDE_A), None])
+def test_settings_name_weights_that_are_not_a_tuple(weights):
+    # one Weight gave "'Weight' object is not iterable"
+    with pytest.raises(ValueError, match=r"weights must be a tuple of Weight objects \(one weight"):
+        ml.ExperimentSettings("mine", weights=weights)

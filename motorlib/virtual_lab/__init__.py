@@ -272,6 +272,9 @@ reference (1/frequency = 25 s); record at least 25 s
                                number(f"{who}: {name}", getattr(self, name), 0, strict=True))
         for name in ("kp", "ki", "kd", "bsp", "bsd", "tf"):
             object.__setattr__(self, name, number(f"{who}: {name}", getattr(self, name), 0))
+        if isinstance(self.weights, Weight) or not isinstance(self.weights, (tuple, list)):
+            raise ValueError(f"{who}: weights must be a tuple of Weight objects (one weight: "
+                             f"(w,)), got {self.weights!r}")
         weights = tuple(self.weights)
         for w in weights:
             if not isinstance(w, Weight):
