@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .signals import edges
-from .validation import vector
+from .validation import number, vector
 
 __all__ = [
     "fit_percent",
@@ -192,11 +192,8 @@ def step_metrics(t: object, y: object, y_final: float | None = None,
     (False, inf)
     """
     t, y = _time_and_signal(t, y)
-    y0 = 0.0 if y_initial is None else float(y_initial)
-    yf = float(y[-1]) if y_final is None else float(y_final)
-    for name, value in (("y_initial", y0), ("y_final", yf)):
-        if not math.isfinite(value):
-            raise ValueError(f"{name} must be finite, got {value!r}")
+    y0 = 0.0 if y_initial is None else number("y_initial", y_initial)
+    yf = float(y[-1]) if y_final is None else number("y_final", y_final)
     size = yf - y0
     if size == 0:
         raise ValueError(f"y_final equals y_initial ({yf!r}): a step of zero size has no "

@@ -205,3 +205,15 @@ def test_metrics_table_says_what_it_takes():
         with pytest.raises(ValueError, match=r"runs must be a dict of name: metrics dict"):
             ml.metrics_table(runs)
     assert "IAE (rad s)" in ml.metrics_table({"run": res.metrics()})
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    (dict(y_final=[1.0]), "y_final must be a number"),
+    (dict(y_final="1"), "y_final must be a number"),
+    (dict(y_initial=np.nan), "y_initial must be a finite number"),
+])
+def test_step_metrics_names_a_level_that_is_no_number(kwargs, match):
+    # [1.0] gave a bare float() error and "1" was read as 1.0
+    t = np.linspace(0, 1, 101)
+    with pytest.raises(ValueError, match=match):
+        ml.step_metrics(t, 1 - np.exp(-5 * t), **kwargs)
