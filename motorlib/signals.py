@@ -51,6 +51,7 @@ def time_vector(duration: float, dt: float, start: float = 0.0) -> np.ndarray:
     """
     positive("duration", duration)
     positive("dt", dt)
+    start = number("start", start)
     n = int(round(duration / dt)) + 1
     return start + dt * np.arange(n)
 
@@ -79,6 +80,7 @@ def square(t: object, amplitude: float = 1.0, frequency: float = 0.4,
     """
     t = _as_time(t)
     positive("frequency", frequency)
+    amplitude, offset, phase = _numbers(amplitude=amplitude, offset=offset, phase=phase)
     frac = np.mod(t * frequency + phase, 1.0)
     # round the fraction so that sample times on an edge fall on the new level
     frac = np.round(frac, 12) % 1.0
@@ -96,6 +98,7 @@ def sine(t: object, amplitude: float = 1.0, frequency: float = 0.4,
     """
     t = _as_time(t)
     positive("frequency", frequency)
+    amplitude, offset, phase = _numbers(amplitude=amplitude, offset=offset, phase=phase)
     return offset + amplitude * np.sin(2 * np.pi * (frequency * t + phase))
 
 
@@ -109,7 +112,13 @@ def step(t: object, amplitude: float = 1.0, start: float = 0.0,
     array([0., 3., 3.])
     """
     t = _as_time(t)
+    amplitude, start, initial = _numbers(amplitude=amplitude, start=start, initial=initial)
     return np.where(t >= start, initial + amplitude, initial).astype(float)
+
+
+def _numbers(**values: object) -> list[float]:
+    """Each value as a finite float, or a ValueError naming it (a NaN gave all-NaN waves)."""
+    return [number(name, value) for name, value in values.items()]
 
 
 def _comparator_state(r: np.ndarray, level: float, hysteresis: float) -> np.ndarray:

@@ -106,3 +106,21 @@ def test_fold_periods_and_edges_check_their_arguments_without_wrapping():
         ml.edges(r, level="0.5")
     with pytest.raises(ValueError, match="hysteresis must be a number, got None"):
         ml.edges(r, hysteresis=None)
+
+
+@pytest.mark.parametrize(("make", "kwargs", "match"), [
+    (ml.square, dict(amplitude=np.nan), "amplitude must be a finite number"),
+    (ml.square, dict(offset="1"), "offset must be a number"),
+    (ml.sine, dict(phase=np.inf), "phase must be a finite number"),
+    (ml.step, dict(start=np.nan), "start must be a finite number"),
+    (ml.step, dict(initial="0"), "initial must be a number"),
+])
+def test_wave_arguments_that_are_no_finite_number_are_named(make, kwargs, match):
+    # a NaN gave an all-NaN wave (a step with start = NaN, all zeros), a str a bare TypeError
+    with pytest.raises(ValueError, match=match):
+        make(np.linspace(0, 1, 11), **kwargs)
+
+
+def test_time_vector_names_a_bad_start():
+    with pytest.raises(ValueError, match="start must be a finite number"):
+        ml.time_vector(1.0, 0.1, start=np.nan)
