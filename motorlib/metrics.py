@@ -307,7 +307,9 @@ def tracking_metrics(t: object, r: object, y: object, level: float | None = None
     rising, falling = edges(r, level, hysteresis)
     all_edges = np.sort(np.concatenate([rising, falling]))
     if all_edges.size == 0:
-        raise ValueError("r has no edges: tracking metrics need a square-wave reference")
+        at = "its mid-level" if level is None else f"level={level:g}"
+        raise ValueError(f"r has no edges at {at} (r spans {r.min():g} to {r.max():g}): "
+                         f"tracking metrics need a square-wave reference crossing the level")
     ends = np.append(all_edges[1:], t.size)
     full = np.ones(all_edges.size, dtype=bool)
     # the last edge is full only if a whole (shortest) half period follows it

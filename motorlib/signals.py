@@ -306,8 +306,9 @@ def trigger(t: object, r: object, n_periods: int = 1, level: float | None = None
         raise ValueError(f"n_periods must be an integer >= 1, got {n_periods!r}")
     rising = rising_edges(r, level, hysteresis)
     if rising.size < 2:
+        at = "its mid-level" if level is None else f"level={level:g}"
         raise ValueError(f"r must have at least two rising edges to define a period, "
-                         f"found {rising.size}")
+                         f"found {rising.size} at {at} (r spans {r.min():g} to {r.max():g})")
     samples = int(np.median(np.diff(rising)))
     full = rising[rising + n_periods * samples <= r.size]
     if full.size == 0:

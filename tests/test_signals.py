@@ -124,3 +124,12 @@ def test_wave_arguments_that_are_no_finite_number_are_named(make, kwargs, match)
 def test_time_vector_names_a_bad_start():
     with pytest.raises(ValueError, match="start must be a finite number"):
         ml.time_vector(1.0, 0.1, start=np.nan)
+
+
+def test_a_level_outside_the_reference_is_named_with_its_range():
+    t = ml.time_vector(9.99, 0.01)
+    r = ml.square(t, 1.0, 0.4)
+    with pytest.raises(ValueError, match=r"found 0 at level=3 \(r spans -1 to 1\)"):
+        ml.trigger(t, r, level=3.0)
+    with pytest.raises(ValueError, match=r"no edges at level=5 \(r spans -1 to 1\)"):
+        ml.tracking_metrics(t, r, r, level=5.0)
