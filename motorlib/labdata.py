@@ -417,7 +417,12 @@ def _text_experiment(p: Path, columns: Sequence[str | None] | Mapping[str | int,
     """An Experiment from a CSV/TXT table, by its header's names or by ``columns=``."""
     names, data = read_text_table(p)
     labels = names if names is not None else [str(i) for i in range(data.shape[1])]
-    finite_array(data, f"{p}: variable 'table'")
+    bad = ~np.isfinite(data)
+    if bad.any():
+        row, col = (int(i) for i in np.argwhere(bad)[0])
+        raise ValueError(f"{p}: column {labels[col]!r} holds {float(data[row, col])!r} in data row "
+                         f"{row + 1} ({int(bad.sum())} NaN or inf in all); expected finite "
+                         f"numbers")
     if columns is not None:
         try:
             roles, rule = roles_from_mapping(columns, labels), "columns= given"

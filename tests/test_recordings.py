@@ -331,3 +331,10 @@ def test_a_table_of_fewer_than_two_rows_is_refused(tmp_path, rows):
 def test_a_sample_time_that_is_no_number_is_named():
     with pytest.raises(ValueError, match="dt must be a finite sample time > 0 in s, got '0.01'"):
         ml.load_experiment(ml.data_path("lab", "no_weights.mat"), dt="0.01")
+
+
+def test_a_nan_in_a_table_names_its_column_and_row(tmp_path):
+    path = tmp_path / "gap.csv"
+    path.write_text("t,r,y\n0.0,1.0,0.5\n0.01,1.0,nan\n0.02,1.0,0.7\n")
+    with pytest.raises(ValueError, match=r"gap\.csv: column 'y' holds nan in data row 2"):
+        ml.load_experiment(path)
