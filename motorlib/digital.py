@@ -229,7 +229,11 @@ class _SampledLoop:
             if k % m == 0:
                 u, v = pid.step(rk, cx + D * u)
             y = cx + D * u
-            dk = float(disturbance(k, y))
+            try:
+                dk = float(disturbance(k, y))
+            except (TypeError, ValueError) as err:    # a wrong signature or a non-number
+                raise ValueError(f"disturbance({k}, y) must return a number (a function "
+                                 f"disturbance(k, y) -> float), but: {err}") from None
             if not math.isfinite(dk):
                 raise ValueError(f"disturbance({k}, y) returned {dk!r}, expected a finite "
                                  f"number")

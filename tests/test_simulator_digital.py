@@ -223,3 +223,13 @@ def test_callable_disturbance_errors(model2):
     with pytest.raises(ValueError, match="Dd = 0"):
         ml.simulate(ml.first_order(2.0, 0.5) + 0.5, ml.PID(kp=1.0, ts=1e-3), t, r,
                     disturbance=lambda k, y: 0.0)
+
+
+@pytest.mark.parametrize(("disturbance", "match"), [
+    (lambda k, y: "x", "could not convert string"), (lambda k: 0.0, "positional argument"),
+])
+def test_a_disturbance_function_that_returns_no_number_is_named(disturbance, match):
+    t = ml.time_vector(0.1, 1e-3)
+    plant = ml.first_order(17.5, 0.08) * ml.integrator()
+    with pytest.raises(ValueError, match=rf"disturbance\(0, y\) must return a number .*{match}"):
+        ml.simulate(plant, ml.PID(kp=1.0, ts=1e-3), t, ml.step(t), disturbance=disturbance)
