@@ -72,15 +72,20 @@ def execute_notebook(nb, cwd: Path, timeout: float = 600) -> None:
         work = nbformat.from_dict(nb)
         km = KernelManager(kernel_name="python3", transport="ipc",
                            ip=str(cwd / f"kernel-{attempt}"))
+        client = nbclient.NotebookClient(work, km=km, timeout=timeout,
+                                         resources={"metadata": {"path": str(cwd)}})
         try:
-            nbclient.NotebookClient(work, km=km, timeout=timeout,
-                                    resources={"metadata": {"path": str(cwd)}}).execute()
+            client.execute()
         except nbclient.exceptions.CellTimeoutError:
             if attempt:
                 raise
             continue
         finally:
-            if km.has_kernel:                   # nbclient stops only the kernels it made
+            # nbclient stops only the kernels it made, and leaves the channels (zmq sockets)
+            # of a kernel manager it was given open until garbage collection warns of them
+            if client.kc is not None:
+                client.kc.stop_channels()
+            if km.has_kernel:
                 km.shutdown_kernel(now=True)
         nb.cells = work.cells
         return
