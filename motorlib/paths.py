@@ -16,7 +16,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["REPO_ROOT", "data_path", "write_atomic"]
+__all__ = ["REPO_ROOT", "data_path", "write_atomic", "write_output", "keep_copy"]
 
 #: The workbook's top folder (motorlib is installed editable from it).
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -181,3 +181,77 @@ def write_atomic(
         Path(tmp).unlink(missing_ok=True)
     _fsync_folder(path.parent)
     return path
+
+
+def keep_copy(path: str | os.PathLike) -> Path:
+    """Copy ``path`` to ``NAME.bak`` (``NAME.1.bak``, ... if taken), read back; the copy.
+
+    A backup is never replaced: the copy always gets a name nothing has.
+
+    >>> import tempfile, pathlib
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     f = pathlib.Path(folder) / "grades.csv"
+    ...     _ = f.write_text("first")
+    ...     print(keep_copy(f).name, keep_copy(f).name, keep_copy(f).read_text())
+    grades.csv.bak grades.csv.1.bak first
+    """
+    path = Path(path)
+    original = path.read_bytes()
+    candidate, k = path.with_name(path.name + ".bak"), 0
+    while os.path.lexists(candidate):
+        k += 1
+        candidate = path.with_name(f"{path.name}.{k}.bak")
+
+    def same(copy: Path) -> None:
+        if copy.read_bytes() != original:
+            raise ValueError(f"{path}: its backup reads back differently; nothing was replaced")
+
+    return write_atomic(candidate, original, mode=stat.S_IMODE(path.stat().st_mode),
+                        verify=same)
+
+
+def write_output(
+    path: str | os.PathLike,
+    data: bytes,
+    *,
+    own: Callable[[bytes], bool],
+    what: str,
+    force: bool = False,
+    pristine: Callable[[bytes], bool] = lambda old: False,
+) -> tuple[Path, Path | None]:
+    """Write a file a tool makes (a report, a gradebook): new, or replacing its own earlier one.
+
+    An existing ``path`` is replaced only with ``force``, and only when it is a regular
+    file whose bytes ``own`` recognises as an earlier output of the tool: anything else
+    (the user's own file of that name) is refused whatever the flags, with a
+    FileExistsError that names it. The file replaced is first copied with
+    :func:`keep_copy`, unless it already holds ``data`` or ``pristine`` says it is an
+    earlier output nobody edited (a report page whose checksum still matches).
+
+    Returns ``(path, backup)``; ``backup`` is None when no copy was needed.
+
+    >>> import tempfile, pathlib
+    >>> own = lambda old: old.startswith(b"grades")
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "g.csv"
+    >>> _ = write_output(f, b"grades 1", own=own, what="gradebook")
+    >>> write_output(f, b"grades 2", own=own, what="gradebook", force=True)[1].read_text()
+    'grades 1'
+    >>> _ = f.write_text("my notes")
+    >>> write_output(f, b"grades 3", own=own, what="gradebook", force=True)
+    Traceback (most recent call last):
+    ...
+    FileExistsError: '...g.csv' exists and is not an earlier gradebook; not replaced, ...
+    """
+    kept: list[Path] = []
+
+    def may_replace(existing: Path) -> None:
+        old = existing.read_bytes() if existing.is_file() and not existing.is_symlink() else None
+        if old is None or not own(old):
+            raise FileExistsError(
+                f"{str(existing)!r} exists and is not an earlier {what}; not replaced, even "
+                f"with --force: move it away or choose another name")
+        if old != data and not pristine(old):
+            kept.append(keep_copy(existing))
+
+    written = write_atomic(path, data, force=force, may_replace=may_replace)
+    return written, kept[0] if kept else None

@@ -144,7 +144,8 @@ def test_never_overwrite_without_force(tmp_path):
     [r] = ml.repair_files([src], out=out, force=True, progress=False)   # an earlier output
     assert r.status == "fixed" and (out / "aB.mat").read_bytes() != first
     assert ml.read_mat_variables(out / "aB.mat")[0][0] == "aB"
-    assert sorted(p.name for p in out.iterdir()) == ["aB.mat"]   # no temporary files left
+    assert r.backup == out / "aB.mat.bak" and r.backup.read_bytes() == first   # other data: kept
+    assert sorted(p.name for p in out.iterdir()) == ["aB.mat", "aB.mat.bak"]   # no temporary files
 
 
 def test_output_never_replaces_its_source(tmp_path):

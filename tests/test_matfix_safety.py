@@ -118,6 +118,37 @@ def test_force_never_replaces_a_file_that_is_not_an_earlier_output(tmp_path):
     assert r.status == "failed" and (out / "aB.mat").is_dir()
 
 
+@pytest.mark.parametrize("fmt", ["5", "7.3"])
+def test_force_keeps_an_earlier_output_with_other_data(tmp_path, fmt):
+    # 'a b.mat' in A and 'a_b.mat' in B both clean to 'aB.mat' (or 'a_b.mat'): with
+    # --force the second run replaced the first run's output, which may be the only
+    # copy left of A's data once A's broken originals are deleted
+    first, second = tmp_path / "A", tmp_path / "B"
+    first.mkdir()
+    second.mkdir()
+    if fmt == "7.3":
+        src_a = write_v73(first / "a b.mat", {"a b": RUN})
+        src_b = write_v73(second / "a b.mat", {"a b": 3 * RUN})
+    else:
+        src_a = ml.labdata.write_mat_raw_names(first / "a b.mat", {"a b": RUN})
+        src_b = ml.labdata.write_mat_raw_names(second / "a b.mat", {"a b": 3 * RUN})
+    out = tmp_path / "out"
+    [r_a] = ml.repair_files([src_a], out=out, progress=False)
+    from_a = r_a.output.read_bytes()
+    [again] = ml.repair_files([src_a], out=out, force=True, progress=False)
+    assert again.ok and again.backup is None                  # the same data: no copy needed
+    [r_b] = ml.repair_files([src_b], out=out, force=True, progress=False)
+    assert r_b.status == "fixed" and r_b.output == r_a.output
+    assert r_b.backup == out / "aB.mat.bak" and r_b.backup.read_bytes() == from_a
+    assert np.array_equal(_values(r_b.output)[0], 3 * RUN)
+    assert "earlier output kept as" in r_b.line() and "aB.mat.bak" in r_b.line()
+    [r_a2] = ml.repair_files([src_a], out=out, force=True, progress=False)
+    assert r_a2.backup == out / "aB.mat.1.bak"                # a backup is never replaced
+    assert np.array_equal(_values(r_a2.backup)[0], 3 * RUN)
+    assert r_b.backup.read_bytes() == from_a
+    assert sorted(p.name for p in out.iterdir()) == ["aB.mat", "aB.mat.1.bak", "aB.mat.bak"]
+
+
 def test_v4_earlier_output_is_replaced_only_when_identical(tmp_path):
     src = ml.labdata.write_mat_raw_names(tmp_path / "a b.mat", {"a b": RUN}, format="4")
     out = tmp_path / "out"
@@ -295,8 +326,12 @@ def test_writes_go_through_write_atomic_with_fsync(tmp_path, monkeypatch):
     src = ml.labdata.write_mat_raw_names(tmp_path / "a b.mat", {"a b": RUN})
     calls, syncs = [], []
     real_write, real_fsync = matfix.write_atomic, os.fsync
-    monkeypatch.setattr(matfix, "write_atomic",
-                        lambda path, *a, **k: calls.append(Path(path)) or real_write(path, *a, **k))
+    def counted(path, *a, **k):
+        calls.append(Path(path))
+        return real_write(path, *a, **k)
+
+    monkeypatch.setattr(matfix, "write_atomic", counted)
+    monkeypatch.setattr(ml.paths, "write_atomic", counted)     # the backup's (keep_copy)
     monkeypatch.setattr(os, "fsync", lambda fd: syncs.append(fd) or real_fsync(fd))
     ml.repair_files([src], out=tmp_path / "out", progress=False)
     ml.matfix.repair_in_place(src)

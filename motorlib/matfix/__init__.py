@@ -25,6 +25,9 @@ file a safe name too (:func:`safe_file_name`), and never loses data:
   earlier output: a regular file, no source of the run, with loadable names and
   :data:`OUTPUT_MARK` in its header text (which every v5/v7.3 output carries;
   v4 files have no header: one is replaced only if it holds what is written now);
+  an earlier output that holds other data than the new one (written from another
+  source of the same name, or from the source before it changed) is first copied
+  to ``NAME.bak``, as an in-place repair keeps its original;
 * crafted files (deep nesting, decompression bombs, huge declared sizes: the
   limits of :mod:`motorlib.matlimits`) fail with a reason, and the batch goes on.
 
@@ -70,7 +73,7 @@ from ..matfile import (
     same_mat_value,
     with_variable_names,
 )
-from ..paths import write_atomic
+from ..paths import keep_copy, write_atomic
 from . import naming
 from .naming import (  # noqa: F401  (re-exported: __all__ holds naming.__all__)
     MATLAB_KEYWORDS,
@@ -121,7 +124,8 @@ class RepairResult:
     reason : str
         Why it failed.
     backup : pathlib.Path or None
-        In-place repairs: the copy of the original.
+        In-place repairs: the copy of the original. With ``force``: the copy of the
+        earlier output replaced, when it held other data than the new one.
     dry_run : bool
         Nothing was written.
     notes : tuple of str
@@ -156,7 +160,8 @@ class RepairResult:
         if self.renamed:
             text += " (" + ", ".join(f"{a!r} -> {b!r}" for a, b in self.renamed) + ")"
         if self.backup is not None:
-            text += f", original kept as {_quote(self.backup)}"
+            kept = "original" if self.output == self.source else "earlier output"
+            text += f", {kept} kept as {_quote(self.backup)}"
         for note in self.notes:
             text += f"; note: {note}"
         return _one_line(text)
@@ -240,13 +245,20 @@ def _is_earlier_output(path: Path, expected: list[tuple[str, object]]) -> bool:
         with path.open("rb") as fh:
             if fmt != "4" and OUTPUT_MARK not in fh.read(116):
                 return False
-        back = read_mat_variables(path)
+        return _holds(path, expected) if fmt == "4" else all(
+            is_valid_name(n) for n, _ in read_mat_variables(path))
     except ValueError:
         return False
-    if fmt == "4":
-        return [n for n, _ in back] == [n for n, _ in expected] and all(
-            same_mat_value(a, b) for (_, a), (_, b) in zip(back, expected, strict=True))
-    return all(is_valid_name(n) for n, _ in back)
+
+
+def _holds(path: Path, expected: list[tuple[str, object]]) -> bool:
+    """``path`` holds ``expected``: the same names in the same order, the same values."""
+    try:
+        back = read_mat_variables(path)
+    except (ValueError, OSError):     # e.g. changed meanwhile
+        return False
+    return [n for n, _ in back] == [n for n, _ in expected] and all(
+        same_mat_value(a, b) for (_, a), (_, b) in zip(back, expected, strict=True))
 
 
 def _check_replaceable(path: Path, protected: frozenset,
@@ -300,16 +312,27 @@ def _repair_to(src: Path, dst: Path, force: bool, dry_run: bool,
         _check_replaceable(dst, protected | {file_identity(src)}, expected)
     status = "fixed" if renamed or safe_file_name(src.name) != src.name else "already fine"
     notes = _external_links(src, fmt)
-    if not dry_run:
-        if not dst.parent.is_dir():
-            raise FileNotFoundError(f"{src}: output folder {dst.parent} does not exist")
-        write_atomic(
-            dst, _renamed_content(src, fmt, variables, new_names, mark=True), force=force,
-            mode=stat.S_IMODE(src.stat().st_mode),
-            verify=lambda tmp: _verify(src, variables, new_names, tmp),
-            may_replace=lambda p: _check_replaceable(p, protected | {file_identity(src)}, expected),
-        )
-    return RepairResult(src, dst, status, renamed, dry_run=dry_run, notes=notes)
+    if dry_run:
+        return RepairResult(src, dst, status, renamed, dry_run=True, notes=notes)
+    if not dst.parent.is_dir():
+        raise FileNotFoundError(f"{src}: output folder {dst.parent} does not exist")
+    kept: list[Path] = []
+    replacing = os.path.lexists(dst)
+
+    def verify_then_keep_earlier(tmp: Path) -> None:
+        # an earlier output holding other data (from another source of that name, say)
+        # is copied to NAME.bak before it is replaced: --force loses nothing either; if
+        # it changes after this copy, write_atomic refuses the move
+        _verify(src, variables, new_names, tmp)
+        if replacing and not _holds(dst, expected):
+            kept.append(keep_copy(dst))
+
+    write_atomic(dst, _renamed_content(src, fmt, variables, new_names, mark=True), force=force,
+                 mode=stat.S_IMODE(src.stat().st_mode), verify=verify_then_keep_earlier,
+                 may_replace=lambda p: _check_replaceable(p, protected | {file_identity(src)},
+                                                          expected))
+    return RepairResult(src, dst, status, renamed, backup=kept[0] if kept else None,
+                        notes=notes)
 
 
 def repair_mat(src: str | os.PathLike, dst: str | os.PathLike, force: bool = False,
@@ -332,7 +355,9 @@ def repair_mat(src: str | os.PathLike, dst: str | os.PathLike, force: bool = Fal
     force : bool
         Replace an existing ``dst``, but only an earlier output: a regular file
         (not a link) with the mark in its header, only loadable names, and not
-        ``src``. Anything else at ``dst`` is never replaced.
+        ``src``. Anything else at ``dst`` is never replaced. An earlier output whose
+        variables differ from the new one's is kept as ``<dst>.bak`` (``.1.bak``, ...;
+        ``backup`` of the result).
     dry_run : bool
         Check and plan only; write nothing.
 
@@ -373,14 +398,6 @@ def repair_mat(src: str | os.PathLike, dst: str | os.PathLike, force: bool = Fal
     if dst.is_dir():
         dst = dst / safe_file_name(src.name)
     return _repair_to(src, dst, force, dry_run, frozenset())
-
-
-def _backup_path(path: Path) -> Path:
-    candidate, k = path.with_name(path.name + ".bak"), 0
-    while os.path.lexists(candidate):
-        k += 1
-        candidate = path.with_name(f"{path.name}.{k}.bak")
-    return candidate
 
 
 def repair_in_place(path: str | os.PathLike, dry_run: bool = False) -> RepairResult:
@@ -440,13 +457,11 @@ def repair_in_place(path: str | os.PathLike, dry_run: bool = False) -> RepairRes
 
     def verify_then_back_up(tmp: Path) -> None:  # the backup is made once the new file is good
         _verify(path, variables, new_names, tmp)
-        backups.append(write_atomic(_backup_path(path), original, mode=mode,
-                                    verify=lambda b: unchanged(b)))
+        backups.append(keep_copy(path))
 
     write_atomic(path, _renamed_content(path, fmt, variables, new_names, mark=False),
                  force=True, mode=mode, verify=verify_then_back_up, may_replace=unchanged)
-    backup = backups[0]
-    return RepairResult(path, path, "fixed", renamed, backup=backup, notes=notes)
+    return RepairResult(path, path, "fixed", renamed, backup=backups[0], notes=notes)
 
 
 def _expand(inputs: Iterable[str | os.PathLike]) -> tuple[list[Path], list[RepairResult], bool]:
@@ -509,8 +524,9 @@ def repair_files(inputs: str | os.PathLike | Iterable[str | os.PathLike],
     Folders contribute their ``*.mat`` files (not sub-folders), in sorted order.
     With ``out``, each file goes to ``out/safe_file_name(file)`` (see
     :func:`plan_outputs`: no output is ever one of this run's sources); ``force``
-    replaces only earlier outputs (see :func:`repair_mat`) and never a source of
-    this run, even through another name (hard or symbolic link). With
+    replaces only earlier outputs (see :func:`repair_mat`; one with other data is
+    kept as ``.bak``) and never a source of this run, even through another name
+    (hard or symbolic link). With
     ``in_place``, see :func:`repair_in_place`. One failing file (unreadable,
     crafted, conflicting) does not stop the others.
 
@@ -526,7 +542,7 @@ def repair_files(inputs: str | os.PathLike | Iterable[str | os.PathLike],
     dry_run : bool
         Report what would change; write nothing.
     force : bool
-        Replace earlier outputs.
+        Replace earlier outputs (keeping a ``.bak`` of one whose data differ).
     progress : bool, optional
         Show a tqdm progress bar (on stderr); default: when a folder is given.
 
@@ -602,7 +618,10 @@ what is never overwritten, whatever the flags:
     'motorlib.matfix output' (every v5/v7.3 file written with --out does; v4
     files have no header, so a v4 file is replaced only when it already holds
     exactly what is written now);
-  * a backup: --in-place keeps NAME.bak (NAME.1.bak, ... if taken).
+  * an earlier output with other data: --force first copies it to NAME.bak
+    (one holding just what is written now is replaced without a copy);
+  * a backup: --in-place keeps NAME.bak (NAME.1.bak, ... if taken), and no
+    backup is ever replaced.
 --in-place refuses symbolic links (repair the file they point to) and files
 with several hard links (their other names would keep the old file).
 Outputs keep their source's permissions. If another program writes an output
