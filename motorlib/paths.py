@@ -10,13 +10,16 @@ Examples
 from __future__ import annotations
 
 import errno
+import hashlib
 import os
+import re
 import stat
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["REPO_ROOT", "data_path", "write_atomic", "write_output", "keep_copy"]
+__all__ = ["REPO_ROOT", "data_path", "write_atomic", "write_output", "keep_copy", "stamp_page",
+           "page_stamp"]
 
 #: The workbook's top folder (motorlib is installed editable from it).
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -255,3 +258,31 @@ def write_output(
 
     written = write_atomic(path, data, force=force, may_replace=may_replace)
     return written, kept[0] if kept else None
+
+
+def stamp_page(page: str, generator: str) -> str:
+    """``page`` (HTML) with a generator mark and its checksum after ``<head>``.
+
+    :func:`page_stamp` reads it back: an earlier output of ``generator``, and whether
+    anyone edited it since.
+
+    >>> page = stamp_page("<html><head><title>t</title></head></html>", "motorlib.report")
+    >>> page_stamp(page.encode(), "motorlib.report"), page_stamp(b"<html>", "motorlib.report")
+    ('unedited', None)
+    >>> page_stamp(page.replace("t<", "mine<").encode(), "motorlib.report")
+    'edited'
+    """
+    digest = hashlib.sha256(page.encode("utf-8")).hexdigest()
+    head = page.index("<head>") + len("<head>")
+    return (page[:head] + f'<meta name="generator" content="{generator} sha256:{digest}">'
+            + page[head:])
+
+
+def page_stamp(data: bytes, generator: str) -> str | None:
+    """``"unedited"`` or ``"edited"`` for a page :func:`stamp_page` marked; None for any other."""
+    mark = re.search(rb'<meta name="generator" content="' + re.escape(generator.encode())
+                     + rb' sha256:([0-9a-f]{64})">', data[:2000])
+    if mark is None:
+        return None
+    rest = data[:mark.start()] + data[mark.end():]
+    return "unedited" if hashlib.sha256(rest).hexdigest() == mark.group(1).decode() else "edited"

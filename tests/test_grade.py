@@ -278,6 +278,40 @@ def test_refuses_to_overwrite(graded, capsys):
     assert graded["out"].read_bytes() == before
 
 
+def test_force_replaces_only_earlier_outputs_and_keeps_other_grades(tmp_path, capsys):
+    # --force used to replace any file at --out / --html: a thesis.csv, or a gradebook
+    # the instructor had corrected by hand
+    subs = tmp_path / "subs"
+    subs.mkdir()
+    nbformat.write(stored([check_output(ml.check.close_to("x", 2.0, 2.0))]), subs / "kim.ipynb")
+    out, page = tmp_path / "g.csv", tmp_path / "g.html"
+    argv = [str(subs), "--out", str(out), "--html", str(page), "--no-execute", "--force"]
+    for name, mine in ((out, b"name,mark\nkim,A\n"), (page, b"<html>my notes</html>")):
+        name.write_bytes(mine)
+        with pytest.raises(SystemExit) as info:
+            grade.main(argv)
+        assert info.value.code == 2 and "not an earlier" in capsys.readouterr().err
+        assert name.read_bytes() == mine
+        name.unlink()
+    assert grade.main(argv) == 0
+    first = out.read_bytes()
+    assert grade.main(argv) == 0                       # the same grades: replaced, no copy
+    assert "kept as" not in capsys.readouterr().out and out.read_bytes() == first
+    corrected = first.replace(b"PASS", b"FAIL").replace(b"\n", b"\r\n")   # a spreadsheet's save
+    out.write_bytes(b"\xef\xbb\xbf" + corrected)
+    assert grade.main(argv) == 0
+    printed = capsys.readouterr().out
+    assert f"kept as {out}.bak" in printed and out.read_bytes() == first
+    assert (tmp_path / "g.csv.bak").read_bytes() == b"\xef\xbb\xbf" + corrected
+    assert not (tmp_path / "g.html.bak").exists()     # an unedited summary page: no copy
+    annotated = page.read_bytes().replace(b"<h1>", b"<p>kim: resubmitted late</p><h1>")
+    page.write_bytes(annotated)
+    assert grade.main(argv) == 0
+    assert (tmp_path / "g.html.bak").read_bytes() == annotated
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "g.csv", "g.csv.bak", "g.html", "g.html.bak", "subs"]
+
+
 def test_looping_submission_times_out_under_its_own_limit(tmp_path):
     path = tmp_path / "dave.ipynb"
     nbformat.write(notebook("import motorlib as ml", "while True:\n    print('flood ' * 1000)",

@@ -41,6 +41,7 @@ from __future__ import annotations
 import argparse
 import concurrent.futures as cf
 import functools
+import glob
 import json
 import math
 import os
@@ -51,13 +52,13 @@ import sys
 import tempfile
 import time
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..check import MIME_TYPE
 from ..paths import write_atomic
-from .gradebook import load_points, notes, records, table, write_csv
+from .gradebook import is_gradebook, load_points, notes, records, table, write_csv
 from .restore import Workbook, counted, load_workbook
 from .sandbox import Sandbox, bwrap_works, kill_group, remove_tree
 
@@ -561,13 +562,21 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--points", help="JSON file of points per check name (default: the "
                         "[points] tables of the workbook's instructor/ folder; 1 each where "
                         "none is set)")
-    parser.add_argument("--force", action="store_true", help="replace existing output files")
+    parser.add_argument("--force", action="store_true",
+                        help="replace the grader's own earlier output files (a .bak copy is "
+                        "kept of one holding other grades or hand edits); no other file is "
+                        "ever replaced")
     return parser
 
 
 def _output_problem(out: Path, other: Path | None, force: bool,
-                    submissions: Sequence[Submission]) -> str | None:
-    """Why the grader cannot or must not write ``out``; None when it can."""
+                    submissions: Sequence[Submission], own: Callable[[bytes], bool],
+                    what: str) -> str | None:
+    """Why the grader cannot or must not write ``out``; None when it can.
+
+    ``own`` tells an earlier output of the grader (``what``) from any other file, which
+    is never replaced, whatever the flags.
+    """
     target = out.resolve()
     if other is not None and target == other.resolve():
         return f"--out and --html are the same file {str(out)!r}"
@@ -581,6 +590,10 @@ def _output_problem(out: Path, other: Path | None, force: bool,
             return f"{str(out)!r} is a submission or in a student's folder; write it elsewhere"
     if out.exists() and not force:
         return f"{str(out)!r} exists; pass --force to replace it"
+    if os.path.lexists(out) and not (out.is_file() and not out.is_symlink()
+                                     and own(out.read_bytes())):
+        return (f"{str(out)!r} exists and is not an earlier {what}; not replaced, even with "
+                f"--force: move it away or choose another name")
     if not target.parent.is_dir():
         return f"the folder of {str(out)!r} does not exist"
     if not os.access(target.parent, os.W_OK | os.X_OK):
@@ -613,10 +626,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as exc:
         parser.error(str(exc))
     html = Path(args.html) if args.html else None
-    for out, other in [(Path(args.out), html), (html, None)]:
-        problem = out and _output_problem(out, other, args.force, submitted)
+    from .report import is_summary, write_html
+    outputs = [(Path(args.out), html, is_gradebook, "grades CSV of motorlib.grade"),
+               (html, None, is_summary, "summary page of motorlib.grade")]
+    for out, other, own, what in outputs:
+        problem = out and _output_problem(out, other, args.force, submitted, own, what)
         if problem:
             parser.error(problem)
+    backups_before = _backups(Path(args.out), html)
     try:
         points = load_points(args.points) if args.points else _workbook_points(args.workbook)
         workbook = load_workbook(args.workbook) if args.execute else None
@@ -628,9 +645,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(str(exc))
     write_csv(args.out, grades, force=args.force, points=points)
     if args.html:
-        from .report import write_html
         write_html(args.html, grades, force=args.force, points=points)
     bad = [g for g in grades if g.status != "ok"]
     print(f"graded {len(grades)} notebooks ({len(bad)} not ok) -> {args.out}"
           + (f", {args.html}" if args.html else ""))
+    for kept in sorted(_backups(Path(args.out), html) - backups_before):
+        print(f"the file replaced, which held other results, is kept as {kept}")
     return 0
+
+
+def _backups(*outputs: Path | None) -> set[Path]:
+    """The ``NAME.bak``, ``NAME.1.bak``, ... copies next to ``outputs``."""
+    return {p for out in outputs if out is not None
+            for p in out.parent.glob(glob.escape(out.name) + "*.bak")}

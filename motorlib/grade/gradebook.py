@@ -32,10 +32,10 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..paths import write_atomic
+from ..paths import write_output
 
 __all__ = ["FIXED", "DEFAULT_POINTS", "clean", "records", "load_points", "table",
-           "neutral", "write_csv"]
+           "neutral", "is_gradebook", "write_csv"]
 
 #: The fixed columns, before the check columns.
 FIXED = ("student", "status", "isolation", "notes", "passed", "checks", "points", "seconds")
@@ -231,9 +231,28 @@ def neutral(value: object) -> object:
         return "'" + value
 
 
+def is_gradebook(data: bytes) -> bool:
+    """Whether ``data`` is a CSV :func:`write_csv` wrote: its header starts with :data:`FIXED`
+    (also after a spreadsheet saved it again, with a byte-order mark or CRLF lines).
+
+    >>> is_gradebook(b"student,status,isolation,notes,passed,checks,points,seconds,K\\n")
+    True
+    >>> is_gradebook(b"name,mark\\n")
+    False
+    """
+    header = ",".join(FIXED).encode()
+    data = data.removeprefix(b"\xef\xbb\xbf")
+    return data.startswith(header) and data[len(header):len(header) + 1] in (b",", b"\n", b"\r")
+
+
 def write_csv(path: str | os.PathLike, grades: Sequence, *, force: bool = False,
               points: dict[str, float] | None = None) -> Path:
-    """Write :func:`table` as CSV (UTF-8), atomically; never replaces a file unless ``force``.
+    """Write :func:`table` as CSV (UTF-8), atomically.
+
+    An existing file is replaced only with ``force`` and only when it is an earlier
+    gradebook (:func:`is_gradebook`); one holding other grades is first copied to
+    ``NAME.bak`` (a hand edit, say, is never lost). Anything else is never replaced
+    (:func:`motorlib.paths.write_output`).
 
     Examples
     --------
@@ -250,4 +269,5 @@ def write_csv(path: str | os.PathLike, grades: Sequence, *, force: bool = False,
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow([neutral(c) for c in columns])
     writer.writerows([neutral(row.get(c, "")) for c in columns] for row in rows)
-    return write_atomic(path, buffer.getvalue().encode("utf-8"), force=force)
+    return write_output(path, buffer.getvalue().encode("utf-8"), own=is_gradebook,
+                        what="gradebook of motorlib.grade", force=force)[0]

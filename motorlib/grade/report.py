@@ -31,9 +31,10 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
-from . import Grade, table, write_atomic
+from ..paths import page_stamp, stamp_page, write_output
+from . import Grade, table
 
-__all__ = ["designs", "scatter_png", "html", "write_html"]
+__all__ = ["designs", "scatter_png", "html", "is_summary", "write_html"]
 
 _COLOURS = {"PASS": "#d4edda", "FAIL": "#f8d7da", "TODO": "#fff3cd"}
 
@@ -135,12 +136,26 @@ def html(grades: Sequence[Grade], title: str = "Grading summary",
     for row in rows:
         parts.append("<tr>" + "".join(_cell(c, row.get(c)) for c in columns) + "</tr>")
     parts.append("</tbody></table></body></html>")
-    return "\n".join(parts) + "\n"
+    return stamp_page("\n".join(parts) + "\n", "motorlib.grade")
+
+
+def is_summary(data: bytes) -> bool:
+    """Whether ``data`` is a page :func:`html` made (its generator mark, edited or not).
+
+    >>> is_summary(html([]).encode()), is_summary(b"<html><head><title>mine")
+    (True, False)
+    """
+    return page_stamp(data, "motorlib.grade") is not None
 
 
 def write_html(path: str | os.PathLike, grades: Sequence[Grade], *,
                force: bool = False, points: dict[str, float] | None = None) -> Path:
-    """Write :func:`html` to ``path`` atomically; never replaces a file unless ``force``.
+    """Write :func:`html` to ``path`` atomically.
+
+    An existing file is replaced only with ``force`` and only when it is an earlier
+    summary page (:func:`is_summary`), copied first to ``NAME.bak`` if someone edited
+    it since (its checksum no longer matches); anything else is never replaced
+    (:func:`motorlib.paths.write_output`).
 
     Examples
     --------
@@ -150,4 +165,6 @@ def write_html(path: str | os.PathLike, grades: Sequence[Grade], *,
     ...     print(page.read_text().splitlines()[0])
     <!DOCTYPE html>
     """
-    return write_atomic(path, html(grades, points=points).encode("utf-8"), force=force)
+    return write_output(path, html(grades, points=points).encode("utf-8"), own=is_summary,
+                        what="summary page of motorlib.grade", force=force,
+                        pristine=lambda old: page_stamp(old, "motorlib.grade") == "unedited")[0]
