@@ -19,12 +19,16 @@ Examples
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 from pathlib import Path
 
-from .paths import write_atomic
+from .paths import page_stamp, stamp_page, write_output
 
 __all__ = ["MATHJAX_URL", "mathjax_source", "build"]
+
+#: The generator named in each page's head (with its checksum: :func:`motorlib.paths.stamp_page`).
+GENERATOR = "motorlib.report"
 
 #: Where each page loads MathJax from, relative to the page (MathJax 2.7, as nbconvert's
 #: default, with the configuration the package ships).
@@ -65,8 +69,10 @@ def build(notebooks: list[Path], out: Path, execute: bool = True) -> list[Path]:
     notebooks : list of Path
         The ``.ipynb`` files.
     out : Path
-        Output folder; existing pages of the same names are replaced (they are build
-        output), any other file in it is left alone.
+        Output folder. A page of the same name is replaced only when an earlier run
+        wrote it (the generator mark and checksum in its head); one edited since is
+        first copied to ``NAME.bak``. Any other file of that name, or a ``mathjax``
+        folder that holds no MathJax, is never replaced: FileExistsError names it.
     execute : bool
         Run each notebook top to bottom first (in its own folder), as ``make report`` does.
 
@@ -79,6 +85,8 @@ def build(notebooks: list[Path], out: Path, execute: bool = True) -> list[Path]:
     ------
     FileNotFoundError
         A notebook that does not exist, or MathJax missing.
+    FileExistsError
+        A file in ``out`` that an earlier report did not write is in the way.
     """
     import nbformat
     from nbconvert import HTMLExporter
@@ -91,8 +99,11 @@ def build(notebooks: list[Path], out: Path, execute: bool = True) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     target = out / "mathjax"
-    if not (target / "MathJax.js").is_file():
-        shutil.copytree(mathjax_source(), target, dirs_exist_ok=True)
+    if os.path.lexists(target) and not (target / "MathJax.js").is_file():
+        raise FileExistsError(f"{str(target)!r} exists and holds no MathJax.js; the report "
+                              f"copies MathJax there: move it away or choose another --out")
+    if not os.path.lexists(target):
+        shutil.copytree(mathjax_source(), target)
     exporter = HTMLExporter(mathjax_url=MATHJAX_URL)
     written = []
     for nb in notebooks:
@@ -101,7 +112,12 @@ def build(notebooks: list[Path], out: Path, execute: bool = True) -> list[Path]:
             ExecutePreprocessor(timeout=1200).preprocess(
                 node, {"metadata": {"path": str(nb.parent)}})
         body, _ = exporter.from_notebook_node(node)
-        written.append(write_atomic(out / f"{nb.stem}.html", body.encode("utf-8"), force=True))
+        page, _ = write_output(out / f"{nb.stem}.html",
+                               stamp_page(body, GENERATOR).encode("utf-8"), force=True,
+                               own=lambda old: page_stamp(old, GENERATOR) is not None,
+                               pristine=lambda old: page_stamp(old, GENERATOR) == "unedited",
+                               what="page of motorlib.report")
+        written.append(page)
     return written
 
 

@@ -36,3 +36,30 @@ def test_report_html_loads_mathjax_from_the_build_folder(tmp_path):
 def test_report_names_a_missing_notebook(tmp_path):
     with pytest.raises(FileNotFoundError, match="nope.ipynb"):
         report.build([tmp_path / "nope.ipynb"], tmp_path / "build")
+
+
+def test_report_replaces_only_its_own_pages(tmp_path):
+    # build() used to replace any <out>/<notebook>.html, and to copy MathJax over a
+    # folder named mathjax: a student's own 01_small.html in --out was lost
+    nb = _small_notebook(tmp_path / "01_small.ipynb")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "01_small.html").write_text("my annotated copy")
+    with pytest.raises(FileExistsError, match="01_small.html.*not an earlier page"):
+        report.build([nb], out, execute=False)
+    assert (out / "01_small.html").read_text() == "my annotated copy"
+    (out / "01_small.html").unlink()
+    [page] = report.build([nb], out, execute=False)
+    first = page.read_bytes()
+    report.build([nb], out, execute=False)            # an unedited earlier page: no copy
+    assert not (out / "01_small.html.bak").exists() and page.read_bytes() == first
+    edited = first.replace(b"ran-", b"my note: ran-")
+    page.write_bytes(edited)
+    report.build([nb], out, execute=False)            # edited since: kept
+    assert (out / "01_small.html.bak").read_bytes() == edited and page.read_bytes() == first
+    elsewhere = tmp_path / "elsewhere"
+    (elsewhere / "mathjax").mkdir(parents=True)
+    (elsewhere / "mathjax" / "notes.txt").write_text("mine")
+    with pytest.raises(FileExistsError, match="mathjax.*no MathJax.js"):
+        report.build([nb], elsewhere, execute=False)
+    assert sorted(p.name for p in (elsewhere / "mathjax").iterdir()) == ["notes.txt"]
