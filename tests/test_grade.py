@@ -25,7 +25,7 @@ from nbformat import v4
 
 import motorlib as ml
 from motorlib import grade
-from motorlib.grade import gradebook, report, sandbox
+from motorlib.grade import gradebook, report, sandbox, tasks
 
 GENEROUS = 900   # s per notebook: never reached by a notebook that ends
 SHORT = 3        # s: the looping notebook's own limit
@@ -393,6 +393,49 @@ def test_sandbox_keeps_the_submission_in_its_folder(tmp_path, monkeypatch):
         assert not Path("/tmp/motorlib-test-leak").exists()
     finally:
         sandbox.remove_tree(home)
+
+
+FORK_BOMB = notebook(
+    "import motorlib as ml, os, time\n"
+    "forked = 0\n"
+    "try:\n"
+    "    for _ in range(2 * 512):\n"
+    "        if os.fork() == 0:\n"
+    "            try:\n"
+    "                time.sleep(600)\n"
+    "            finally:\n"              # a child never runs the kernel's next cell
+    "                os._exit(0)\n"
+    "        forked += 1\n"
+    "except OSError:\n"
+    "    pass",
+    "ml.check.is_true('tasks capped', forked < 512);",
+)
+
+
+@pytest.mark.parametrize("isolation", [
+    pytest.param("bwrap", marks=pytest.mark.skipif(
+        not sandbox.bwrap_works(), reason="bubblewrap (bwrap) is not installed or cannot "
+        "create namespaces here: apt-get install bubblewrap")),
+    "rlimits"])
+def test_a_fork_bomb_stops_at_the_task_limit(tmp_path, isolation):
+    # a submission that forks without end used to take every process slot of the machine
+    # (as root, RLIMIT_NPROC binds nothing): now a pids cgroup or RLIMIT_NPROC in the
+    # sandbox stops it at TASKS_MAX, and task_limit says which, or that none applies here
+    probe = tasks.pids_group(f"motorlib-test-probe-{os.getpid()}")
+    if probe is not None:
+        tasks.remove_pids_group(probe)
+        assert not probe.exists()
+    limit = tasks.task_limit(isolation, probe)
+    limited = not limit.startswith(("none", "the user's"))
+    assert tasks.TASKS_MAX == 512                       # the notebook above forks twice that
+    path = tmp_path / "bomb.ipynb"
+    nbformat.write(FORK_BOMB, path)
+    box = grade.choose_sandbox(isolation, GENEROUS, memory=2 * 2**30)
+    result = grade.grade_notebook(path, timeout=GENEROUS, sandbox=box)
+    assert result.status == "ok"
+    assert [r["status"] for r in result.records] == ["PASS" if limited else "FAIL"], limit
+    if probe is not None:                               # the kernel's group is gone too
+        assert not [g for g in probe.parent.iterdir() if g.name.startswith("motorlib-grade-")]
 
 
 def stored(*outputs_per_cell, executed=True) -> nbformat.NotebookNode:

@@ -61,6 +61,7 @@ from ..paths import write_atomic
 from .gradebook import is_gradebook, load_points, notes, records, table, write_csv
 from .restore import Workbook, counted, load_workbook
 from .sandbox import Sandbox, bwrap_works, kill_group, remove_tree
+from .tasks import pids_group, remove_pids_group, task_limit
 
 __all__ = ["Submission", "Grade", "find_submissions", "grade_notebook", "grade_all",
            "choose_sandbox", "load_workbook", "table", "write_csv", "write_atomic", "main"]
@@ -286,13 +287,14 @@ def _execute_once(nb, sandbox: Sandbox, timeout: float, kernel_name: str,
 
     job = Path(tempfile.mkdtemp(prefix="motorlib-grade-"))
     process = None
+    group = pids_group(job.name)          # None where the grader can make no cgroup
     try:
         work = job / "work"
         work.mkdir()
         nbformat.write(nb, work / "submission.ipynb")
         task = {"mime": MIME_TYPE, "timeout": timeout, "kernel": kernel_name,
                 "output_limit": OUTPUT_LIMIT, "startup_timeout": STARTUP_LIMIT,
-                "prefix": sandbox.wrap([], work), "env": sandbox.environment(work),
+                "prefix": sandbox.wrap([], work, group), "env": sandbox.environment(work),
                 "protected": list(protected), "preload": ["motorlib"],
                 "memory": sandbox.memory}
         (job / "task.json").write_text(json.dumps(task))
@@ -319,6 +321,8 @@ def _execute_once(nb, sandbox: Sandbox, timeout: float, kernel_name: str,
         pid_file = job / "kernel.pid"
         if pid_file.is_file():
             kill_group(int(pid_file.read_text()))
+        if group is not None:
+            remove_pids_group(group)
         remove_tree(job)
 
 
@@ -634,6 +638,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if problem:
             parser.error(problem)
     backups_before = _backups(Path(args.out), html)
+    if args.execute:
+        try:
+            isolation = choose_sandbox(args.isolation, args.timeout).isolation
+        except ValueError as exc:
+            parser.error(str(exc))
+        print(f"isolation: {isolation}; tasks per kernel: {_task_limit_here(isolation)}")
     try:
         points = load_points(args.points) if args.points else _workbook_points(args.workbook)
         workbook = load_workbook(args.workbook) if args.execute else None
@@ -652,6 +662,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     for kept in sorted(_backups(Path(args.out), html) - backups_before):
         print(f"the file replaced, which held other results, is kept as {kept}")
     return 0
+
+
+def _task_limit_here(isolation: str) -> str:
+    """What will limit each kernel's tasks (:func:`motorlib.grade.tasks.task_limit`)."""
+    probe = pids_group(f"motorlib-grade-probe-{os.getpid()}")
+    if probe is not None:
+        remove_pids_group(probe)
+    return task_limit(isolation, probe)
 
 
 def _backups(*outputs: Path | None) -> set[Path]:

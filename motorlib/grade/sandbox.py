@@ -7,8 +7,9 @@ network namespace holds only a loopback device), its own process numbers
 submission folders and the reference solutions (``instructor/``) hidden, and
 can write only in its working folder. In
 every isolation the kernel gets a clean environment (no tokens or keys of
-the grader's) and process limits: address space and file size (``memory``)
-and CPU time.
+the grader's) and process limits: address space and file size (``memory``),
+CPU time and the number of tasks (:mod:`motorlib.grade.tasks`: a fork bomb stops at
+:data:`~motorlib.grade.tasks.TASKS_MAX`).
 
 Examples
 --------
@@ -33,6 +34,8 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .tasks import TASKS_MAX
+
 __all__ = ["ISOLATIONS", "SOLUTIONS", "Sandbox", "bwrap_works", "kill_group", "remove_tree"]
 
 #: The isolations a kernel can run in, strongest first.
@@ -44,14 +47,26 @@ TMPFS_SIZE = 256 * 2**20
 #: The workbook's reference solutions: hidden from every sandboxed kernel.
 SOLUTIONS = Path(__file__).resolve().parents[2] / "instructor"
 
-# Applied by a tiny interpreter (no site, no user paths) that then becomes the kernel.
+# Applied by a tiny interpreter (no site, no user paths) that then becomes the kernel:
+# memory, CPU seconds, tasks (0: not set), a cgroup.procs file to join ("" : none).
 _SET_LIMITS = (
     "import os, sys\n"
-    "memory, cpu = int(sys.argv[1]), int(sys.argv[2])\n"
+    "memory, cpu, tasks = (int(a) for a in sys.argv[1:4])\n"
+    "if sys.argv[4]:\n"
+    "    try:\n"
+    "        with open(sys.argv[4], 'w') as f:\n"
+    "            f.write(str(os.getpid()))\n"
+    "    except OSError:\n"                 # the group went away: the rlimits still hold
+    "        pass\n"
     "try:\n"
     "    import resource\n"
-    "    limits = [(resource.RLIMIT_AS, memory), (resource.RLIMIT_FSIZE, memory),\n"
-    "              (resource.RLIMIT_CORE, 0), (resource.RLIMIT_CPU, cpu)]\n"
+    "    limits = [(resource.RLIMIT_CORE, 0)]\n"
+    "    if memory:\n"
+    "        limits += [(resource.RLIMIT_AS, memory), (resource.RLIMIT_FSIZE, memory)]\n"
+    "    if cpu:\n"
+    "        limits.append((resource.RLIMIT_CPU, cpu))\n"
+    "    if tasks:\n"
+    "        limits.append((resource.RLIMIT_NPROC, tasks))\n"
     "except ImportError:\n"               # Windows: no rlimits
     "    limits = []\n"
     "for which, value in limits:\n"
@@ -59,7 +74,7 @@ _SET_LIMITS = (
     "        resource.setrlimit(which, (value, value + 5 * (which == resource.RLIMIT_CPU)))\n"
     "    except (ValueError, OSError):\n"  # e.g. RLIMIT_AS on macOS
     "        pass\n"
-    "os.execvp(sys.argv[3], sys.argv[3:])\n"
+    "os.execvp(sys.argv[5], sys.argv[5:])\n"
 )
 
 
@@ -128,13 +143,20 @@ class Sandbox:
         if self.isolation not in ISOLATIONS:
             raise ValueError(f"isolation must be one of {ISOLATIONS}, got {self.isolation!r}")
 
-    def wrap(self, command: Sequence[str], work: Path) -> list[str]:
-        """The command that starts ``command`` (a kernel) isolated, writing only in ``work``."""
+    def wrap(self, command: Sequence[str], work: Path, group: Path | None = None) -> list[str]:
+        """The command that starts ``command`` (a kernel) isolated, writing only in ``work``.
+
+        ``group``: a cgroup (:func:`motorlib.grade.tasks.pids_group`) the kernel joins
+        before anything else. With bwrap, ``RLIMIT_NPROC`` is set inside the sandbox, where
+        it counts the sandbox's tasks alone (outside, it would count all of the user's).
+        """
+        procs = str(group / "cgroup.procs") if group is not None else ""
         limits = [sys.executable, "-I", "-S", "-c", _SET_LIMITS, str(self.memory),
-                  str(self.cpu)]
+                  str(self.cpu), "0", procs]
         if self.isolation == "rlimits":
             return [*limits, *command]
-        return [*limits, *self._bwrap(work), "--", *command]
+        tasks = [sys.executable, "-I", "-S", "-c", _SET_LIMITS, "0", "0", str(TASKS_MAX), ""]
+        return [*limits, *self._bwrap(work), "--", *tasks, *command]
 
     def _bwrap(self, work: Path) -> list[str]:
         # /tmp and the grader's temporary folder (classmates' copies), /run (sockets)

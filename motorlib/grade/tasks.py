@@ -1,0 +1,134 @@
+"""How many tasks (processes, threads) one graded kernel may have: a fork bomb stops there.
+
+Two mechanisms, whichever the machine offers (both where it offers both):
+
+* a ``pids`` control group made for the kernel (:func:`pids_group`), whose ``pids.max``
+  is :data:`TASKS_MAX`. The grader can make one where it may write into a cgroup
+  hierarchy with the ``pids`` controller: as root (a container, CI), or as a user
+  under a delegated systemd subtree. It is the only limit that binds root, for whom
+  the kernel ignores ``RLIMIT_NPROC``.
+* ``RLIMIT_NPROC`` set inside the bubblewrap sandbox (:class:`~motorlib.grade.sandbox.Sandbox`
+  does it). There the kernel counts only the tasks of the sandbox's own user
+  namespace, so the limit is the kernel's alone, not shared with the grader's other
+  processes; it binds every user but root.
+
+:func:`task_limit` says which applies here. Without either (``rlimits`` isolation as a
+user without cgroup delegation) a notebook's processes are limited only by the user's
+own ``ulimit -u``.
+
+Examples
+--------
+>>> TASKS_MAX
+512
+>>> task_limit("bwrap", None) in ("RLIMIT_NPROC in the sandbox", "none (root ignores RLIMIT_NPROC)")
+True
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+from pathlib import Path
+
+__all__ = ["TASKS_MAX", "pids_group", "remove_pids_group", "task_limit"]
+
+#: Tasks (processes and threads) one graded kernel may hold at once. A kernel uses
+#: about 10 threads plus one per core for BLAS; 512 leaves room on any machine.
+TASKS_MAX = 512
+
+
+def _pids_parents() -> list[Path]:
+    """The cgroup folders this process may make a ``pids`` child in (Linux), nearest first."""
+    try:
+        own = Path("/proc/self/cgroup").read_text().splitlines()
+        mounts = [line.split() for line in Path("/proc/self/mounts").read_text().splitlines()]
+    except OSError:
+        return []
+    v1 = v2 = None
+    for line in own:
+        hierarchy, controllers, path = line.split(":", 2)
+        if "pids" in controllers.split(","):
+            v1 = path
+        elif hierarchy == "0":
+            v2 = path
+    found = []
+    for fields in mounts:
+        if len(fields) < 4:
+            continue
+        point, kind, options = Path(fields[1]), fields[2], fields[3].split(",")
+        if kind == "cgroup" and "pids" in options and v1 is not None:
+            found.append(point / v1.lstrip("/"))        # v1: any writable folder will do
+        elif kind == "cgroup2" and v2 is not None:      # v2: one that delegates pids
+            here = point / v2.lstrip("/")
+            for folder in [here, *here.parents]:
+                try:
+                    if "pids" in (folder / "cgroup.subtree_control").read_text().split():
+                        found.append(folder)
+                        break
+                except OSError:
+                    pass
+                if folder == point:
+                    break
+    return [f for f in found if os.access(f, os.W_OK | os.X_OK)]
+
+
+def pids_group(name: str) -> Path | None:
+    """A new cgroup ``name`` that holds at most :data:`TASKS_MAX` tasks, or None.
+
+    None where this process may make none (no ``pids`` controller it can write to:
+    a user's session without delegation, macOS, Windows). A task joins it by writing
+    its process number into ``<group>/cgroup.procs``; its children then stay in it.
+    Remove it with :func:`remove_pids_group`.
+    """
+    for parent in _pids_parents():
+        group = parent / name
+        try:
+            group.mkdir()
+        except OSError:
+            continue
+        try:
+            (group / "pids.max").write_text(str(TASKS_MAX))
+            return group
+        except OSError:
+            remove_pids_group(group)
+    return None
+
+
+def remove_pids_group(group: Path, wait: float = 10.0) -> None:
+    """SIGKILL every task still in ``group``, then remove it (within ``wait`` seconds)."""
+    deadline = time.monotonic() + wait
+    while True:
+        try:
+            (group / "cgroup.kill").write_text("1")     # cgroup v2, Linux 5.14+
+        except OSError:
+            pass
+        try:
+            left = [int(p) for p in (group / "cgroup.procs").read_text().split()]
+        except (OSError, ValueError):
+            left = []
+        for pid in left:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+        try:
+            group.rmdir()
+            return
+        except FileNotFoundError:
+            return
+        except OSError:
+            if time.monotonic() > deadline:
+                return
+            time.sleep(0.02)
+
+
+def task_limit(isolation: str, group: Path | None) -> str:
+    """What limits a kernel's tasks in ``isolation`` with the cgroup ``group`` (or None)."""
+    if group is not None:
+        return f"pids cgroup, {TASKS_MAX} tasks"
+    if isolation == "bwrap" and os.geteuid() != 0:
+        return "RLIMIT_NPROC in the sandbox"
+    if isolation == "bwrap":
+        return "none (root ignores RLIMIT_NPROC)"
+    return "the user's ulimit -u only"
