@@ -171,6 +171,27 @@ def test_solved_fills_every_answer_and_adds_model_answers():
     assert ids.index("model-answer-3") == ids.index("m1") + 1
 
 
+def test_the_model_answer_on_the_labs_4_hz_limit_states_the_models_numbers():
+    # instructor/04b_pid_practice.toml, discussion 4: "about twice 2 rad of amplitude",
+    # "about four times" the report's 1 rad if "2 rad moves" is peak to peak. The limit
+    # is exercise 1's: 15 V over |U/R| of the hand tuning on Model 2 at 4 Hz
+    # (check.sine_amplitude_limit's reference); the lab report's 2 rad is
+    # ../shared/lab-reference.md's "4 Hz approaches the limit for 2 rad moves".
+    import numpy as np
+
+    import motorlib as ml
+    from motorlib.check import control_and_lab
+
+    answer = instructor.load_solutions(REPO_ROOT / "instructor" / "04b_pid_practice.toml")
+    text = " ".join(answer.discussions["4"].answer.split())
+    assert "about twice 2 rad of amplitude" in text and "about four times" in text
+    _, fit = control_and_lab.lab_fit()
+    hand = ml.PID(**control_and_lab._HAND_TUNING)
+    limit = 15.0 / abs(hand.voltage_tf(ml.first_order(fit.K, fit.tau) * ml.integrator())(
+        2j * np.pi * 4.0))
+    assert 1.75 <= limit / 2.0 <= 2.25 and 3.5 <= limit / 1.0 <= 4.5
+
+
 def test_build_solutions_writes_every_notebook_and_names_a_wrong_reference(tmp_path):
     nbformat.write(_demo(), tmp_path / "01_demo.ipynb")
     (tmp_path / "sol").mkdir()
