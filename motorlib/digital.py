@@ -29,6 +29,11 @@ Examples
 >>> cont = ml.simulate(P, ctrl.with_(ts=None), t, res.r)    # the continuous PID
 >>> round(float(np.max(np.abs(res.y - cont.y))), 3)         # rad
 0.044
+
+The derivative kick of each edge (``kd / (tf + ts)`` = 21 V per rad) saturates the
+output, and by the end of the first half period the angle has settled on the 1 rad
+reference. The 1 kHz loop stays within 0.05 rad of the continuous PID, largest just
+after the edges, where one sample of delay matters most.
 """
 
 from __future__ import annotations

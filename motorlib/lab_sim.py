@@ -22,6 +22,11 @@ Examples
 >>> run = ml.simulate_experiment("weights_1b", K=17.1, tau=0.080)
 >>> run.name, run.t.size, round(float(run.position[1100]), 3)   # t = 11 s, r = +1 rad
 ('weights_1b (Model 2)', 1200, 0.935)
+
+Below the target, as in the lab: the brass weight (20 g at 2 cm, at 90 degrees) pulls
+with :math:`g m r \cos\theta` = 2.3 mN m at the 0.935 rad reached, which acts like
+2.3e-3 * 10.6 / 0.0502 = 0.49 V; against kp = 5 V/rad that is about 0.1 rad of error,
+of which the slow integral (ki = 0.2 V/(rad s)) has taken about a third after 11 s.
 """
 
 from __future__ import annotations

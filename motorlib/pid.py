@@ -16,7 +16,7 @@ Examples
 --------
 >>> import motorlib as ml
 >>> c = ml.PID(kp=5, ki=0.2, kd=0.15, tf=0.006)
->>> c.saturates, round(c.tracking_time, 4)
+>>> c.saturates, round(c.tracking_time, 4)     # +-15 V; sqrt(Ti Td), Ti = kp/ki, Td = kd/kp
 (True, 0.866)
 """
 
@@ -153,7 +153,7 @@ class PID:
         Examples
         --------
         >>> import motorlib as ml
-        >>> round(ml.PID(kp=5, ki=0.2, kd=0.15).tracking_time, 4)
+        >>> round(ml.PID(kp=5, ki=0.2, kd=0.15).tracking_time, 4)   # sqrt(Ti Td) = sqrt(25 * 0.03)
         0.866
         """
         if self.tt is not None:
@@ -263,6 +263,10 @@ class DigitalPID:
     >>> pid = DigitalPID(PID(kp=5.0, ki=0.2, kd=0.15, tf=0.006, ts=1e-3))
     >>> pid.step(1.0, 0.0)          # (saturated output, unsaturated value), V
     (15.0, 26.428571428571427)
+
+    The first sample of a unit step: the integral starts at 0, and the backward-Euler
+    derivative of the jump is ``kd e / (tf + ts)``, so the law asks for
+    ``kp + kd / (tf + ts) = 5 + 0.15 / 0.007`` V, and the output is held at 15 V.
     """
 
     def __init__(self, ctrl: PID):
