@@ -660,7 +660,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"graded {len(grades)} notebooks ({len(bad)} not ok) -> {args.out}"
           + (f", {args.html}" if args.html else ""))
     for kept in sorted(_backups(Path(args.out), html) - backups_before):
-        print(f"the file replaced, which held other results, is kept as {kept}")
+        print(f"the earlier file, which held other grades or edits, is kept as {kept}")
     return 0
 
 
