@@ -431,11 +431,16 @@ def test_a_fork_bomb_stops_at_the_task_limit(tmp_path, isolation):
     path = tmp_path / "bomb.ipynb"
     nbformat.write(FORK_BOMB, path)
     box = grade.choose_sandbox(isolation, GENEROUS, memory=2 * 2**30)
+
+    def groups() -> set:
+        return set() if probe is None else {
+            g for g in probe.parent.iterdir() if g.name.startswith("motorlib-grade-")}
+
+    before = groups()
     result = grade.grade_notebook(path, timeout=GENEROUS, sandbox=box)
     assert result.status == "ok"
     assert [r["status"] for r in result.records] == ["PASS" if limited else "FAIL"], limit
-    if probe is not None:                               # the kernel's group is gone too
-        assert not [g for g in probe.parent.iterdir() if g.name.startswith("motorlib-grade-")]
+    assert groups() == before                           # the kernel's group is gone too
 
 
 def stored(*outputs_per_cell, executed=True) -> nbformat.NotebookNode:
