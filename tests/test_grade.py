@@ -443,6 +443,23 @@ def test_a_fork_bomb_stops_at_the_task_limit(tmp_path, isolation):
     assert groups() == before                           # the kernel's group is gone too
 
 
+@pytest.mark.parametrize("cell, message", [
+    ("block = bytes(range(256)) * 2**16\ni = 0\nwhile True:\n"
+     "    open(f'junk{i}', 'wb').write(block)\n    i += 1", "wrote more than 64 MB"),
+    ("import os\ni = 0\nwhile True:\n    os.mkdir(f'd{i}')\n    i += 1",
+     f"made more than {sandbox.ENTRY_LIMIT} files and folders"),
+])
+def test_a_notebook_that_fills_its_folder_is_stopped(tmp_path, cell, message):
+    # the working folder is on the grader's disk: a loop of 16 MB files (or of empty
+    # folders, for the inodes) used to run until the disk was full or the time limit
+    path = tmp_path / "filler.ipynb"
+    nbformat.write(notebook("import motorlib as ml", cell), path)
+    box = sandbox.Sandbox("bwrap" if sandbox.bwrap_works() else "rlimits", memory=2 * 2**30,
+                          cpu=GENEROUS, disk=64 * 2**20)
+    result = grade.grade_notebook(path, timeout=GENEROUS, sandbox=box)
+    assert result.status == f"error: the notebook {message} in its folder; the kernel was stopped"
+
+
 def stored(*outputs_per_cell, executed=True) -> nbformat.NotebookNode:
     """A notebook as a student saved it: code cells with the given stored outputs."""
     cells = []

@@ -60,7 +60,7 @@ from ..check import MIME_TYPE
 from ..paths import write_atomic
 from .gradebook import is_gradebook, load_points, notes, records, table, write_csv
 from .restore import Workbook, counted, load_workbook
-from .sandbox import Sandbox, bwrap_works, kill_group, remove_tree
+from .sandbox import ENTRY_LIMIT, Sandbox, bwrap_works, kill_group, remove_tree
 from .tasks import pids_group, remove_pids_group, task_limit
 
 __all__ = ["Submission", "Grade", "find_submissions", "grade_notebook", "grade_all",
@@ -296,7 +296,7 @@ def _execute_once(nb, sandbox: Sandbox, timeout: float, kernel_name: str,
                 "output_limit": OUTPUT_LIMIT, "startup_timeout": STARTUP_LIMIT,
                 "prefix": sandbox.wrap([], work, group), "env": sandbox.environment(work),
                 "protected": list(protected), "preload": ["motorlib"],
-                "memory": sandbox.memory}
+                "memory": sandbox.memory, "disk": sandbox.disk, "entries": ENTRY_LIMIT}
         (job / "task.json").write_text(json.dumps(task))
         runner = [sys.executable, "-P", str(Path(__file__).with_name("_run.py")), str(job)]
         with open(job / "runner.log", "wb") as log:

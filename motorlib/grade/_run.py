@@ -93,6 +93,49 @@ class _Drain(threading.Thread):
         return lines[-1][:160] if lines else ""
 
 
+class _DiskWatch(threading.Thread):
+    """Every 0.1 s, the bytes and entries in ``folder``; over a limit, ``kill()`` once.
+
+    The working folder is on the grader's disk: without this a notebook could fill it
+    (RLIMIT_FSIZE bounds one file, not how many). Sizes are allocated blocks, so a sparse
+    file counts what it takes; symbolic links are not followed.
+    """
+
+    def __init__(self, folder: Path, size_limit: int, entry_limit: int, kill):
+        super().__init__(daemon=True)
+        self.folder, self.size_limit, self.entry_limit, self.kill = (
+            folder, size_limit, entry_limit, kill)
+        self.stop, self.over = threading.Event(), ""
+
+    def usage(self) -> tuple[int, int]:
+        size = entries = 0
+        todo = [self.folder]
+        while todo and entries <= self.entry_limit:
+            try:
+                with os.scandir(todo.pop()) as found:
+                    for entry in found:
+                        entries += 1
+                        if entries > self.entry_limit:
+                            break
+                        st = entry.stat(follow_symlinks=False)
+                        size += getattr(st, "st_blocks", st.st_size // 512) * 512
+                        if entry.is_dir(follow_symlinks=False):
+                            todo.append(Path(entry.path))
+            except OSError:           # removed while we looked
+                continue
+        return size, entries
+
+    def run(self):
+        while not self.stop.wait(0.1):
+            size, entries = self.usage()
+            if size > self.size_limit or entries > self.entry_limit:
+                self.over = (f"made more than {self.entry_limit} files and folders"
+                             if entries > self.entry_limit else
+                             f"wrote more than {self.size_limit / 2**20:g} MB")
+                self.kill()
+                return
+
+
 def execute(job: Path, task: dict) -> dict:
     """Run the notebook of ``job``: ``ok``, ``timeout after N s`` or ``error: ...``, and
     the notebook with the outputs kept (check records, errors without tracebacks)."""
@@ -183,6 +226,15 @@ def execute(job: Path, task: dict) -> dict:
     read_end, write_end = os.pipe()
     drain = _Drain(read_end)
     drain.start()
+
+    def kill_kernel() -> None:
+        try:
+            os.killpg(int((job / "kernel.pid").read_text()), signal.SIGKILL)
+        except (OSError, ValueError):
+            pass
+
+    watch = _DiskWatch(work, int(task["disk"]), int(task["entries"]), kill_kernel)
+    watch.start()
     try:
         client.execute(stdout=write_end, stderr=write_end, env=task["env"])
         status = "ok"
@@ -192,8 +244,11 @@ def execute(job: Path, task: dict) -> dict:
         said = drain.last_line()
         status = f"error: {_describe(exc)}" + (f" (kernel stderr: {said!r})" if said else "")
     finally:
+        watch.stop.set()
         os.close(write_end)
         (job / "kernel.pid").unlink(missing_ok=True)
+    if watch.over:
+        status = f"error: the notebook {watch.over} in its folder; the kernel was stopped"
     return {"status": status, "notebook": nb}
 
 

@@ -8,8 +8,9 @@ submission folders and the reference solutions (``instructor/``) hidden, and
 can write only in its working folder. In
 every isolation the kernel gets a clean environment (no tokens or keys of
 the grader's) and process limits: address space and file size (``memory``),
-CPU time and the number of tasks (:mod:`motorlib.grade.tasks`: a fork bomb stops at
-:data:`~motorlib.grade.tasks.TASKS_MAX`).
+CPU time, the number of tasks (:mod:`motorlib.grade.tasks`: a fork bomb stops at
+:data:`~motorlib.grade.tasks.TASKS_MAX`) and what the working folder may hold
+(:data:`DISK_LIMIT` bytes, :data:`ENTRY_LIMIT` entries: the grading process watches it).
 
 Examples
 --------
@@ -36,13 +37,18 @@ from pathlib import Path
 
 from .tasks import TASKS_MAX
 
-__all__ = ["ISOLATIONS", "SOLUTIONS", "Sandbox", "bwrap_works", "kill_group", "remove_tree"]
+__all__ = ["ISOLATIONS", "SOLUTIONS", "DISK_LIMIT", "ENTRY_LIMIT", "Sandbox", "bwrap_works",
+           "kill_group", "remove_tree"]
 
 #: The isolations a kernel can run in, strongest first.
 ISOLATIONS = ("bwrap", "rlimits")
 
 #: Bytes each private /tmp (and each hidden folder's empty stand-in) may hold.
 TMPFS_SIZE = 256 * 2**20
+
+#: Bytes a kernel's working folder may hold, and the files and folders it may make there
+#: (:attr:`Sandbox.disk`; the folder is on the grader's disk, not in RAM).
+DISK_LIMIT, ENTRY_LIMIT = 2**30, 10_000
 
 #: The workbook's reference solutions: hidden from every sandboxed kernel.
 SOLUTIONS = Path(__file__).resolve().parents[2] / "instructor"
@@ -132,12 +138,17 @@ class Sandbox:
         Folders the kernel must not see (with bwrap), besides the grader's home and
         the workbook's ``instructor/`` folder (:data:`SOLUTIONS`): the submissions, so
         that no notebook reads a classmate's.
+    disk : int
+        Bytes the kernel's working folder may hold (:data:`DISK_LIMIT`); its grading
+        process kills a kernel that writes more, or makes more than
+        :data:`ENTRY_LIMIT` files and folders there, so that no notebook fills the disk.
     """
 
     isolation: str
     memory: int
     cpu: int
     hidden: Sequence[Path] = field(default_factory=tuple)
+    disk: int = DISK_LIMIT
 
     def __post_init__(self):
         if self.isolation not in ISOLATIONS:
