@@ -377,6 +377,10 @@ def test_sandbox_keeps_the_submission_in_its_folder(tmp_path, monkeypatch):
             "try:\n    bytearray(3 * 2**30)\n    limited = False\n"
             "except MemoryError:\n    limited = True\n"
             "ml.check.is_true('memory limited', limited)",
+            # bwrap's own /dev/shm would take half the RAM, past RLIMIT_AS
+            "def fill(folder):\n    with open(folder + '/fill', 'wb') as f:\n"
+            "        for _ in range(24):\n            f.write(bytes(2**24))\n"
+            "ml.check.is_true('shared memory bounded', fails(lambda: fill('/dev/shm')))",
         )
         path = tmp_path / "probe.ipynb"
         nbformat.write(probe, path)
@@ -388,7 +392,7 @@ def test_sandbox_keeps_the_submission_in_its_folder(tmp_path, monkeypatch):
         assert statuses == dict.fromkeys(["home hidden", "package read-only", "no socket",
                                           "no network", "no token", "solutions hidden",
                                           "own folder writable",
-                                          "memory limited"], "PASS")
+                                          "memory limited", "shared memory bounded"], "PASS")
         assert not (package / "pwned.py").exists()
         assert not Path("/tmp/motorlib-test-leak").exists()
     finally:

@@ -1,7 +1,7 @@
 """Where a graded notebook's kernel runs: a bubblewrap sandbox, or at least under rlimits.
 
 With bubblewrap (``bwrap``, Debian package ``bubblewrap``) the kernel sees
-the system read-only, a private ``/tmp`` and ``/run``, no network (its own
+the system read-only, a private ``/tmp``, ``/run`` and ``/dev/shm``, no network (its own
 network namespace holds only a loopback device), its own process numbers
 (it cannot signal any process outside), the grader's home folder, the
 submission folders and the reference solutions (``instructor/``) hidden, and
@@ -175,7 +175,9 @@ class Sandbox:
                    Path.home().resolve()]
         args = [shutil.which("bwrap") or "bwrap", "--unshare-all", "--die-with-parent",
                 "--new-session", "--cap-drop", "ALL", "--unsetenv", "JPY_PARENT_PID",
-                "--ro-bind", "/", "/", "--dev", "/dev", "--proc", "/proc"]
+                "--ro-bind", "/", "/", "--dev", "/dev", "--proc", "/proc",
+                # bwrap's /dev/shm is a tmpfs of half the RAM, which RLIMIT_AS does not bound
+                "--size", str(TMPFS_SIZE), "--tmpfs", "/dev/shm"]
         for folder in covered:     # RAM-backed: a private /tmp of TMPFS_SIZE at most
             if folder.is_dir() and folder != Path("/"):
                 args += ["--size", str(TMPFS_SIZE), "--tmpfs", str(folder)]
