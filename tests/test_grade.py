@@ -381,6 +381,9 @@ def test_sandbox_keeps_the_submission_in_its_folder(tmp_path, monkeypatch):
             "def fill(folder):\n    with open(folder + '/fill', 'wb') as f:\n"
             "        for _ in range(24):\n            f.write(bytes(2**24))\n"
             "ml.check.is_true('shared memory bounded', fails(lambda: fill('/dev/shm')))",
+            # the hidden folders' empty stand-ins are no more RAM to fill
+            f"ml.check.is_true('home stand-in read-only', fails(lambda: open({str(home)!r} + "
+            "'/new.txt', 'w')))",
         )
         path = tmp_path / "probe.ipynb"
         nbformat.write(probe, path)
@@ -392,7 +395,8 @@ def test_sandbox_keeps_the_submission_in_its_folder(tmp_path, monkeypatch):
         assert statuses == dict.fromkeys(["home hidden", "package read-only", "no socket",
                                           "no network", "no token", "solutions hidden",
                                           "own folder writable",
-                                          "memory limited", "shared memory bounded"], "PASS")
+                                          "memory limited", "shared memory bounded",
+                                          "home stand-in read-only"], "PASS")
         assert not (package / "pwned.py").exists()
         assert not Path("/tmp/motorlib-test-leak").exists()
     finally:

@@ -178,9 +178,13 @@ class Sandbox:
                 "--ro-bind", "/", "/", "--dev", "/dev", "--proc", "/proc",
                 # bwrap's /dev/shm is a tmpfs of half the RAM, which RLIMIT_AS does not bound
                 "--size", str(TMPFS_SIZE), "--tmpfs", "/dev/shm"]
+        # the stand-ins of the home and the hidden folders are made read-only at the end
+        # (after the binds into them), so that none is one more TMPFS_SIZE of RAM to fill
+        writable, readonly = set(covered[:3]), []
         for folder in covered:     # RAM-backed: a private /tmp of TMPFS_SIZE at most
             if folder.is_dir() and folder != Path("/"):
                 args += ["--size", str(TMPFS_SIZE), "--tmpfs", str(folder)]
+                readonly += [] if folder in writable else [folder]
         needed = _needed_paths()
         for path in needed:                  # e.g. a virtual environment in the home folder
             if _under(path, covered):
@@ -189,7 +193,9 @@ class Sandbox:
             if folder.is_dir() and folder != Path("/") and not any(
                     folder == p or folder in p.parents for p in needed):
                 args += ["--size", str(TMPFS_SIZE), "--tmpfs", str(folder)]
-        return args + ["--bind", str(work), str(work), "--chdir", str(work)]
+                readonly.append(folder)
+        args += ["--bind", str(work), str(work), "--chdir", str(work)]
+        return args + [a for folder in readonly for a in ("--remount-ro", str(folder))]
 
     def environment(self, work: Path) -> dict[str, str]:
         """A clean environment for the kernel: no variable of the grader's but the basics."""
