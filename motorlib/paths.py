@@ -18,8 +18,8 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["REPO_ROOT", "data_path", "write_atomic", "write_output", "keep_copy", "stamp_page",
-           "page_stamp"]
+__all__ = ["REPO_ROOT", "data_path", "write_atomic", "write_output", "not_an_earlier_output",
+           "keep_copy", "stamp_page", "page_stamp"]
 
 #: The workbook's top folder (motorlib is installed editable from it).
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -213,6 +213,15 @@ def keep_copy(path: str | os.PathLike) -> Path:
                         verify=same)
 
 
+def not_an_earlier_output(path: Path, own: Callable[[bytes], bool], what: str) -> str | None:
+    """Why the existing ``path`` must not be replaced (not a regular file whose bytes ``own``
+    recognises as an earlier ``what``), or None when it may be."""
+    if path.is_file() and not path.is_symlink() and own(path.read_bytes()):
+        return None
+    return (f"{str(path)!r} exists and is not an earlier {what}; not replaced, even with "
+            f"--force: move it away or choose another name")
+
+
 def write_output(
     path: str | os.PathLike,
     data: bytes,
@@ -248,11 +257,10 @@ def write_output(
     kept: list[Path] = []
 
     def may_replace(existing: Path) -> None:
-        old = existing.read_bytes() if existing.is_file() and not existing.is_symlink() else None
-        if old is None or not own(old):
-            raise FileExistsError(
-                f"{str(existing)!r} exists and is not an earlier {what}; not replaced, even "
-                f"with --force: move it away or choose another name")
+        refusal = not_an_earlier_output(existing, own, what)
+        if refusal:
+            raise FileExistsError(refusal)
+        old = existing.read_bytes()
         if old != data and not pristine(old):
             kept.append(keep_copy(existing))
 

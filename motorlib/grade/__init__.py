@@ -57,7 +57,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..check import MIME_TYPE
-from ..paths import write_atomic
+from ..paths import not_an_earlier_output, write_atomic
 from .gradebook import is_gradebook, load_points, notes, records, table, write_csv
 from .restore import Workbook, counted, load_workbook
 from .sandbox import ENTRY_LIMIT, Sandbox, bwrap_works, kill_group, remove_tree
@@ -594,10 +594,8 @@ def _output_problem(out: Path, other: Path | None, force: bool,
             return f"{str(out)!r} is a submission or in a student's folder; write it elsewhere"
     if out.exists() and not force:
         return f"{str(out)!r} exists; pass --force to replace it"
-    if os.path.lexists(out) and not (out.is_file() and not out.is_symlink()
-                                     and own(out.read_bytes())):
-        return (f"{str(out)!r} exists and is not an earlier {what}; not replaced, even with "
-                f"--force: move it away or choose another name")
+    if os.path.lexists(out) and (refusal := not_an_earlier_output(out, own, what)):
+        return refusal
     if not target.parent.is_dir():
         return f"the folder of {str(out)!r} does not exist"
     if not os.access(target.parent, os.W_OK | os.X_OK):
