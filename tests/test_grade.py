@@ -767,3 +767,14 @@ def test_the_grading_process_limits_its_own_memory():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=60).stdout.split()
     assert out == [str(2**31), "MemoryError"]
+
+
+def test_readme_states_the_sandbox_limits_the_code_sets():
+    # the README's "Grading runs student code" numbers are the constants, not typed copies
+    text = " ".join((Path(ml.__file__).parents[1] / "README.md").read_text().split())
+    assert f"at most {tasks.TASKS_MAX} tasks" in text
+    assert f"({sandbox.TMPFS_SIZE // 2**20} MB each, in RAM)" in text
+    entries = f"{sandbox.ENTRY_LIMIT:,}".replace(",", " ")
+    assert f"at most {sandbox.DISK_LIMIT / 2**30:g} GiB and {entries} files and folders" in text
+    assert f"wrote more than {sandbox.DISK_LIMIT / 2**20:g} MB in its folder" in text
+    assert f"made more than {sandbox.ENTRY_LIMIT} files and folders" in text
