@@ -576,3 +576,41 @@ def test_strict_mode_keeps_todo_when_the_student_function_returns_none(capsys):
     finally:
         ml.check.strict(previous)
     assert "FAIL" not in capsys.readouterr().out
+
+
+EXERCISE_CHECKS = sorted(
+    name for module in (ml.check.core, ml.check.modelling, ml.check.control_and_lab)
+    for name in module.__all__
+    if callable(getattr(module, name)) and not isinstance(getattr(module, name), type)
+    and name not in {"strict", "close_to", "is_true", "claim"})
+
+
+def test_the_exercise_checks_are_found():
+    assert {"poles", "gravity_offset", "steady_speed", "fit_function"} <= set(EXERCISE_CHECKS)
+
+
+@pytest.mark.parametrize("name", EXERCISE_CHECKS)
+def test_an_exercise_check_never_shows_its_answer_in_its_examples(name):
+    # ml.check.X? is one keystroke away from every check cell: its examples may show how a
+    # TODO or a FAIL looks, never a passing answer nor a value one unit slip away from it
+    import doctest
+
+    examples = doctest.DocTestParser().get_examples(getattr(ml.check, name).__doc__ or "")
+    shown = " ".join(example.want for example in examples)
+    assert "PASS" not in shown and "power of ten" not in shown, (name, shown)
+
+
+@pytest.mark.parametrize("name", EXERCISE_CHECKS)
+def test_a_wrong_value_in_the_examples_is_not_near_the_answer(name, capsys):
+    # "12.2 is too small" where the answer is 12.3 would give the answer away as well
+    import doctest
+    import re
+
+    check = getattr(ml.check, name)
+    for example in doctest.DocTestParser().get_examples(check.__doc__ or ""):
+        number = re.fullmatch(rf"_ = (?:ml\.check\.)?{name}\(([-+0-9.e]+)\)\n", example.source)
+        if number:
+            value = float(number.group(1))
+            # steps of 0.05 %: finer than the tightest tolerance of any check (0.1 %)
+            near = [check(value * factor).passed for factor in np.geomspace(1 / 1.5, 1.5, 1700)]
+            assert not any(near), (name, value)

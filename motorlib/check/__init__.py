@@ -9,13 +9,16 @@ numbers) that ``python -m motorlib.grade`` reads from executed notebooks.
 Examples
 --------
 >>> from motorlib import check
->>> result = check.close_to("electrical time constant", 7.7e-5, 7.736e-5, rtol=0.02,
-...                         hint="tau_e = L / R")
-PASS electrical time constant
+>>> result = check.close_to("plate area, 2 m by 3 m (m^2)", 6.0, 6.0, hint="width times height")
+PASS plate area, 2 m by 3 m (m^2)
 >>> result.passed
 True
->>> _ = check.close_to("DC gain", None, 17.49, hint="K / (b R + K^2)")
-TODO DC gain: not answered yet (replace None with your answer). Hint: K / (b R + K^2)
+>>> _ = check.close_to("plate area, 2 m by 3 m (m^2)", None, 6.0, hint="width times height")
+TODO plate area, 2 m by 3 m (m^2): not answered yet (replace None with your answer). Hint: \
+width times height
+
+The exercise checks' own examples show only TODO and FAIL lines, never an answer or a
+value one unit slip away from it (``tests/test_check.py`` holds the passing cases).
 """
 
 from . import control_and_lab, core, modelling

@@ -97,10 +97,9 @@ def gravity_offset(offset: float | None) -> CheckResult:
     Examples
     --------
     >>> import motorlib as ml
-    >>> _ = ml.check.gravity_offset(1.66)
-    FAIL proportional-only offset, one brass weight (rad): 1.66 is too large. It is off by a \
-power of ten: check the units (mH, ms, ...). Hint: T = m g r; the torque acts like the \
-voltage T R / K; divide by kp
+    >>> _ = ml.check.gravity_offset(None)
+    TODO proportional-only offset, one brass weight (rad): not answered yet (replace None \
+with your answer). Hint: T = m g r; the torque acts like the voltage T R / K; divide by kp
     """
     from ..virtual_lab import BRASS, WEIGHT_RADIUS
 

@@ -89,10 +89,10 @@ def strict(on: bool = True) -> bool:
     --------
     >>> from motorlib import check
     >>> previous = check.strict(True)
-    >>> check.close_to("DC gain", 20.0, 17.49, hint="K / (b R + K^2)")  # doctest: +ELLIPSIS
+    >>> check.close_to("area (m^2)", 5.0, 6.0, hint="width times height")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    motorlib.check.CheckFailed: FAIL DC gain: 20 is too large. Hint: K / (b R + K^2)
+    motorlib.check.CheckFailed: FAIL area (m^2): 5 is too small. Hint: width times height
     >>> check.strict(previous)
     True
     """
@@ -226,12 +226,10 @@ def poles(my_poles: Iterable[complex] | None, params: MotorParams = DCMCT, *,
     Examples
     --------
     >>> import motorlib as ml
-    >>> _ = ml.check.poles([-12916.05, -12.28])
-    PASS poles of Model 1 (velocity)
-    >>> _ = ml.check.poles([-12.28, -129160.5])     # L typed as 8.2e-5 H
-    FAIL poles of Model 1 (velocity): the fast (electrical) pole is too far from 0. \
-It is off by a power of ten: check the units (mH, ms, ...). Hint: the poles are the roots \
-of the denominator J L s^2 + (J R + b L) s + (b R + K^2), with every value in SI units.
+    >>> _ = ml.check.poles([-1.0, -50.0])
+    FAIL poles of Model 1 (velocity): the slow (mechanical) pole is too close to 0; the fast \
+(electrical) pole is too close to 0. Hint: the poles are the roots of the denominator \
+J L s^2 + (J R + b L) s + (b R + K^2), with every value in SI units.
     >>> _ = ml.check.poles([-12.28])
     FAIL poles of Model 1 (velocity): you gave 1 pole; a model has as many poles as the \
 degree of its denominator. Hint: the poles are the roots of the denominator \
@@ -341,10 +339,10 @@ def is_true(label: str, condition: object, hint: str = "") -> CheckResult:
     Examples
     --------
     >>> import motorlib as ml
-    >>> _ = ml.check.is_true("Model 1 is stable", all(p.real < 0 for p in [-12.3, -12916.0]))
-    PASS Model 1 is stable
-    >>> _ = ml.check.is_true("the slow pole dominates", False, hint="compare |p| of both poles")
-    FAIL the slow pole dominates. Hint: compare |p| of both poles
+    >>> _ = ml.check.is_true("both poles are stable", all(p < 0 for p in [-1.0, -50.0]))
+    PASS both poles are stable
+    >>> _ = ml.check.is_true("the pole at -1 dominates", False, hint="compare |p| of both poles")
+    FAIL the pole at -1 dominates. Hint: compare |p| of both poles
     """
     hint_text = f" Hint: {hint}" if hint else ""
     if condition is None:
@@ -375,12 +373,10 @@ def first_order_fit(K: float | None, tau: float | None, t: object = None, u: obj
     Examples
     --------
     >>> import motorlib as ml
-    >>> _ = ml.check.first_order_fit(17.1, 0.080)
-    PASS Model 2 fitted to the velocity test
-    >>> _ = ml.check.first_order_fit(17.1, 0.8)
-    FAIL Model 2 fitted to the velocity test: your model fits the data 21.3 %; tau is too \
-large. It is off by a power of ten: check the units (mH, ms, ...). Hint: tau is the time \
-the speed takes to cover 63 % of a step; K is the steady speed change per volt.
+    >>> _ = ml.check.first_order_fit(5.0, 0.3)
+    FAIL Model 2 fitted to the velocity test: your model fits the data 21.9 %; K is too small \
+and tau is too large. Hint: tau is the time the speed takes to cover 63 % of a step; K is \
+the steady speed change per volt.
     """
     hint = (" Hint: tau is the time the speed takes to cover 63 % of a step; K is the steady "
             "speed change per volt.")
@@ -437,8 +433,6 @@ def pid_design(kp: float | None, ki: float | None, kd: float | None, *, tf: floa
     Examples
     --------
     >>> import motorlib as ml
-    >>> _ = ml.check.pid_design(5.0, 0.2, 0.15)       # the lab report's hand tuning
-    PASS PID design on Model 2
     >>> _ = ml.check.pid_design(1.0, 0.0, 0.0)
     FAIL PID design on Model 2: overshoot 22.7 % (target <= 10 %): add damping, raise kd or \
 lower kp; settling 0.57 s (target <= 0.3 s): a faster loop needs a larger kp, with kd to keep \

@@ -31,8 +31,9 @@ def electrical_time_constant(tau_e: float | None, params: MotorParams = DCMCT) -
 
     Examples
     --------
-    >>> _ = electrical_time_constant(0.82e-3 / 10.6)
-    PASS electrical time constant L/R (s)
+    >>> _ = electrical_time_constant(None)
+    TODO electrical time constant L/R (s): not answered yet (replace None with your answer). \
+Hint: divide the inductance, in henry, by the resistance, in ohm
     """
     label = "electrical time constant L/R (s)"
     if (wrong_rig := foreign_rig(label, params)) is not None:
@@ -53,8 +54,10 @@ def two_brass_time_constant(tau: float | None, params: MotorParams = DCMCT) -> C
 
     Examples
     --------
-    >>> _ = two_brass_time_constant(0.1405)
-    PASS dominant time constant with two brass weights (s)
+    >>> _ = two_brass_time_constant(None)
+    TODO dominant time constant with two brass weights (s): not answered yet (replace None \
+with your answer). Hint: add 2 m r^2 to the inertia; the dominant pole is the slowest one, \
+and tau = -1 / pole
     """
     label = "dominant time constant with two brass weights (s)"
     if (wrong_rig := foreign_rig(label, params)) is not None:
@@ -73,8 +76,9 @@ def steady_speed(omega: float | None, volts: float = 2.0,
 
     Examples
     --------
-    >>> _ = steady_speed(34.98)
-    PASS steady speed under 2 V (rad/s)
+    >>> _ = steady_speed(None)
+    TODO steady speed under 2 V (rad/s): not answered yet (replace None with your answer). \
+Hint: at steady state s = 0 in the transfer function: the speed is the DC gain times the voltage
     """
     label = f"steady speed under {volts:g} V (rad/s)"
     if (wrong_rig := foreign_rig(label, params)) is not None:
@@ -92,8 +96,9 @@ def bump_test_time_constant(tau: float | None) -> CheckResult:
 
     Examples
     --------
-    >>> _ = bump_test_time_constant(0.08)
-    PASS time constant from your bump test (s)
+    >>> _ = bump_test_time_constant(None)
+    TODO time constant from your bump test (s): not answered yet (replace None with your \
+answer). Hint: tau is the time from the edge to 63.2 % of the speed's jump
     """
     _, fit = lab_fit()
     return close_to("time constant from your bump test (s)", tau, fit.tau, rtol=0.15,
@@ -112,9 +117,9 @@ def gain_at_four_volts(K: float | None) -> CheckResult:
 
     Examples
     --------
-    >>> _ = gain_at_four_volts(17.1)
-    FAIL K fitted to the 4 V recording (rad/s per V): 17.1 is too small. Hint: \
-ml.fit_first_order(t, u, y).K with the 4 V arrays
+    >>> _ = gain_at_four_volts(None)
+    TODO K fitted to the 4 V recording (rad/s per V): not answered yet (replace None with \
+your answer). Hint: ml.fit_first_order(t, u, y).K with the 4 V arrays
     """
     from ..virtual_lab import velocity_test
 
@@ -137,8 +142,10 @@ def fast_pole_lag(lag_deg: float | None, params: MotorParams = DCMCT) -> CheckRe
 
     Examples
     --------
-    >>> _ = fast_pole_lag(0.46)
-    PASS phase lag of the fast pole at crossover, kp = 50 V/rad (deg)
+    >>> _ = fast_pole_lag(None)
+    TODO phase lag of the fast pole at crossover, kp = 50 V/rad (deg): not answered yet \
+(replace None with your answer). Hint: find the crossover frequency of kp P(s) \
+(control.stability_margins), then the lag of a real pole p there is arctan(w / |p|), in degrees
     """
     label = f"phase lag of the fast pole at crossover, kp = {KP_FAST_POLE_LAG:g} V/rad (deg)"
     if (wrong_rig := foreign_rig(label, params)) is not None:
@@ -160,9 +167,9 @@ def critical_gain_slipped(kp: float | None, params: MotorParams = DCMCT) -> Chec
 
     Examples
     --------
-    >>> _ = critical_gain_slipped(739.0)
-    FAIL critical kp with L = 8.2e-5 H (V/rad): 739 is too small. It is off by a power of \
-ten: check the units (mH, ms, ...). Hint: the gain margin of P(s) itself is the critical gain
+    >>> _ = critical_gain_slipped(None)
+    TODO critical kp with L = 8.2e-5 H (V/rad): not answered yet (replace None with your \
+answer). Hint: the gain margin of P(s) itself is the critical gain
     """
     label = "critical kp with L = 8.2e-5 H (V/rad)"
     if (wrong_rig := foreign_rig(label, params)) is not None:
@@ -216,14 +223,13 @@ def derived_transfer_functions(omega_over_V: object, theta_over_V: object,
     --------
     >>> import sympy as sp
     >>> s, J, b, K, R, L = sp.symbols("s J b K R L", positive=True)
-    >>> G = K / ((J * s + b) * (L * s + R) + K**2)
+    >>> G = K / ((J * s + b) * (L * s + R))          # the back-emf left out
     >>> _ = derived_transfer_functions(G, G / s)
-    PASS Omega/V and Theta/V derived from the two ODEs
-    >>> _ = derived_transfer_functions(K / ((J * s + b) * (L * s + R)), G / s)
     FAIL Omega/V and Theta/V derived from the two ODEs: Omega/V is off at s = 0 (its steady \
-speed per volt). Hint: Laplace-transform both ODEs with zero initial conditions (d/dt -> s, \
-d theta/dt -> Omega), solve them together for Omega and I (sympy.solve), divide Omega by V; \
-the angle is Omega / s.
+speed per volt); Theta/V has the wrong dynamics (compare the s terms of the denominator). \
+Hint: Laplace-transform both ODEs with zero initial conditions (d/dt -> s, d theta/dt -> \
+Omega), solve them together for Omega and I (sympy.solve), divide Omega by V; the angle is \
+Omega / s.
     """
     label = "Omega/V and Theta/V derived from the two ODEs"
     hint = (" Hint: Laplace-transform both ODEs with zero initial conditions (d/dt -> s, "
@@ -302,8 +308,6 @@ def fit_function(fit: object, *, rtol_K: float = 0.02, rtol_tau: float = 0.05) -
     Examples
     --------
     >>> import motorlib as ml
-    >>> _ = fit_function(lambda t, u, y: ml.fit_first_order(t, u, y))
-    PASS your fit of K and tau (seen and unseen record)
     >>> _ = fit_function(lambda t, u, y: ml.fit_first_order(t, u, y, from_rest=True))
     FAIL your fit of K and tau (seen and unseen record): on a record it has not seen, K is \
 too small and tau is too small. Hint: allow the static line an offset (y = c + K u, or fit \
