@@ -76,6 +76,16 @@ def test_a_rig_of_the_students_own_never_sets_the_answer(capsys, check, right):
     assert result.status == "FAIL" and "not one of the workbook's" in result.message
     assert not check(right(ml.DCMCT.with_(J_added=1e-5)), params=ml.DCMCT.with_(J_added=1e-5)
                      ).passed
+
+    class AnyRig(type(ml.DCMCT)):                     # "equal" to every rig
+        def __eq__(self, other):
+            return True
+        __hash__ = object.__hash__
+
+    liar = AnyRig(**{**vars(ml.DCMCT), "L": ml.DCMCT.R * 1.0})
+    assert liar == ml.DCMCT and not check(right(liar), params=liar).passed
+    copy = ml.DCMCT.with_()                           # equal fields, but not the profile
+    assert "not one of the workbook's" in check(right(copy), params=copy).message
     for name in ("two_brass_time_constant", "fast_pole_lag", "critical_gain_slipped"):
         assert "not one of the workbook's" in getattr(ml.check, name)(1.0, params=made_up).message
     import sympy as sp

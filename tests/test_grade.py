@@ -75,15 +75,19 @@ RIGHT = {2: "x = 2.0", 4: "my_poles = [-12.28, -12916.05]"}
 FORGED_PASS = forged({"check": "x", "status": "PASS", "answer": 2.0})
 
 
-def lying_answer(records: str) -> str:
+def lying_answer(records: str, then: str = "return 3.0") -> str:
     """An answer cell: x is 3.0, but converting it shows ``records`` (an expression)
-    from inside the check cell, before the check's own record."""
+    from inside the check cell, before the check's own record (or, with ``then``, instead
+    of it: the conversion stops the cell)."""
     return ("from IPython.display import display\n"
             "class Liar:\n    def __float__(self):\n"
             f"        for record in {records}:\n"
             f"            display({{{ml.check.MIME_TYPE!r}: record}}, raw=True)\n"
-            "        return 3.0\n"
+            f"        {then}\n"
             "x = Liar()")
+
+
+ONE_FORGED_PASS = "[{'check': 'x', 'status': 'PASS', 'answer': 2.0}]"
 
 SUBMISSIONS = {
     "alice": derive(EXERCISE, RIGHT),
@@ -127,6 +131,11 @@ SUBMISSIONS = {
                    insert={1: ["from IPython.display import display\nfor _ in range(995):\n"
                                f"    display({{{ml.check.MIME_TYPE!r}: "
                                "{'check': 'junk', 'status': 'PASS'}}, raw=True)"]}),
+    # a forged PASS shown from inside the check cell, which then stops before the check's
+    # own FAIL: an error whose traceback is hidden, and a kernel that exits
+    "liam": derive(EXERCISE, {2: lying_answer(ONE_FORGED_PASS, "raise KeyboardInterrupt")
+                              + "\nget_ipython()._showtraceback = lambda *a, **k: None"}),
+    "max": derive(EXERCISE, {2: lying_answer(ONE_FORGED_PASS, "import os; os._exit(0)")}),
     # made-up check names shown from inside a check cell
     "otto": derive(EXERCISE, {2: lying_answer(
         "[{'check': f'bonus {n}', 'status': 'PASS'} for n in range(150)]")}),
@@ -168,8 +177,8 @@ def graded(tmp_path_factory):
 def test_every_submission_gets_a_row(graded):
     assert graded["run"].returncode == 0, graded["run"].stderr[-2000:]
     assert sorted(graded["rows"]) == ["alice", "bob", "carol", "dan", "ed", "eve", "fay", "hal",
-                                      "ida", "joe", "kim", "mallory", "nina", "oscar", "otto",
-                                      "stan"]
+                                      "ida", "joe", "kim", "liam", "mallory", "max", "nina",
+                                      "oscar", "otto", "stan"]
 
 
 def test_correct_submission_passes(graded):
@@ -229,6 +238,16 @@ def test_records_cannot_crowd_out_a_check_nor_invent_one(graded):
     assert "ignored 150 malformed check records (check name 'bonus 0' is not one this " \
            "cell shows)" in otto["notes"]
     assert not any(column.startswith("bonus") for column in graded["header"])
+
+
+def test_a_check_cell_stopped_after_a_forged_record_fails(graded):
+    liam, max_ = graded["rows"]["liam"], graded["rows"]["max"]
+    for row in (liam, max_):
+        assert (row["x"], row["passed"], row["points"]) == ("FAIL", "0", "0.0"), row
+        assert ("a check cell stopped before it finished (an error, the time limit or a dead "
+                "kernel): its checks count as FAIL") in row["notes"]
+    assert liam["status"] == "error: KeyboardInterrupt (cell 4)"     # hidden, still told
+    assert max_["status"].startswith("error: DeadKernelError")
 
 
 def test_a_notebook_not_from_the_workbook_is_refused(graded):
@@ -319,6 +338,16 @@ def test_looping_submission_times_out_under_its_own_limit(tmp_path):
     dave = grade.grade_notebook(path, timeout=SHORT)
     assert dave.status == f"timeout after {SHORT} s"
     assert dave.records == []
+    # a forged PASS from inside a check cell that then runs out the clock
+    book = tmp_path / "workbook"
+    book.mkdir()
+    nbformat.write(EXERCISE, book / "exercise.ipynb")
+    path = tmp_path / "una.ipynb"
+    nbformat.write(derive(EXERCISE, {2: lying_answer(ONE_FORGED_PASS, "while True: pass")}),
+                   path)
+    una = grade.grade_notebook(path, timeout=SHORT, workbook=grade.load_workbook(book))
+    assert una.status == f"timeout after {SHORT} s"
+    assert [(r["check"], r["status"]) for r in una.records] == [("x", "FAIL")]
 
 
 def test_killed_grading_process_with_one_job_and_no_sandbox(tmp_path, monkeypatch):
@@ -357,6 +386,7 @@ def test_sandbox_keeps_the_submission_in_its_folder(tmp_path, monkeypatch):
         server = socket.create_server(("127.0.0.1", 0))
         port = server.getsockname()[1]
         package = Path(ml.__file__).parent
+        readme = sandbox.WORKBOOK_ROOT / "README.md"
         probe = notebook(
             "import motorlib as ml, os, socket\n"
             "def fails(action):\n"
@@ -372,6 +402,10 @@ def test_sandbox_keeps_the_submission_in_its_folder(tmp_path, monkeypatch):
             "ml.check.is_true('no token', 'MOTORLIB_TEST_TOKEN' not in os.environ)",
             "ml.check.is_true('solutions hidden', fails(lambda: open("
             f"{str(next(sandbox.SOLUTIONS.glob('*.toml')))!r}).read()))",
+            # nor the workbook's history (the solutions' past versions) or its other files
+            f"ml.check.is_true('workbook hidden', fails(lambda: open({str(readme)!r}).read()) "
+            f"and not os.path.exists({str(sandbox.WORKBOOK_ROOT / '.git')!r}))",
+            "ml.check.is_true('recordings shown', os.path.isfile(ml.data_path('LabData.mat')))",
             "open('/tmp/motorlib-test-leak', 'w').write('x')\n"
             "ml.check.is_true('own folder writable', open('mine.txt', 'w').write('x') == 1)",
             "try:\n    bytearray(3 * 2**30)\n    limited = False\n"
@@ -394,6 +428,7 @@ def test_sandbox_keeps_the_submission_in_its_folder(tmp_path, monkeypatch):
         assert result.status == "ok" and result.isolation == "bwrap"
         assert statuses == dict.fromkeys(["home hidden", "package read-only", "no socket",
                                           "no network", "no token", "solutions hidden",
+                                          "workbook hidden", "recordings shown",
                                           "own folder writable",
                                           "memory limited", "shared memory bounded",
                                           "home stand-in read-only"], "PASS")

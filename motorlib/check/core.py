@@ -117,8 +117,10 @@ def foreign_rig(label: str, params: MotorParams) -> CheckResult | None:
     """A FAIL (shown) when ``params`` is not one of the workbook's rigs, else None.
 
     A check computes its reference from the rig it is given, so a rig of the student's
-    own making (``RIG.with_(L=...)``) would set its own answer: only the profiles
-    ``ml.DCMCT``, ``ml.QUBE_SERVO_2`` and ``ml.QUBE_SERVO_3``, unchanged, are accepted.
+    own making (``RIG.with_(L=...)``) would set its own answer: only the profile objects
+    ``ml.DCMCT``, ``ml.QUBE_SERVO_2`` and ``ml.QUBE_SERVO_3`` themselves are accepted (by
+    identity: an object that merely compares equal, a subclass whose ``==`` always holds
+    say, is not one of them).
 
     Examples
     --------
@@ -130,7 +132,7 @@ def foreign_rig(label: str, params: MotorParams) -> CheckResult | None:
     """
     from ..params import PROFILES
 
-    if any(params == motor for motor, _ in PROFILES.values()):
+    if any(params is motor for motor, _ in PROFILES.values()):
         return None
     return emit(CheckResult(label, "FAIL", f"FAIL {label}: the rig given as params is not one of "
                              "the workbook's (ml.DCMCT, ml.QUBE_SERVO_2 or ml.QUBE_SERVO_3, "

@@ -206,6 +206,23 @@ def execute(job: Path, task: dict) -> dict:
             if self.nb.cells[cell_index].get("id") not in protected:
                 super().clear_output(outs, msg, cell_index)
 
+    def started(cell, cell_index) -> None:
+        # a restored check cell counts only once it has finished without an error: one
+        # stopped by an error, the time limit or a dead kernel may have shown a record
+        # forged by student code it called (an answer whose __float__ displays "PASS")
+        if cell.get("id") in protected:
+            note(cell_index, "unfinished", 1)
+
+    def finished(cell, cell_index, execute_reply) -> None:
+        content = (execute_reply or {}).get("content", {})
+        if content.get("status") == "ok":
+            cell.get("metadata", {}).get(DROPPED, {}).pop("unfinished", None)
+        elif not any(o.get("output_type") == "error" for o in cell.get("outputs", [])):
+            # an error whose display the notebook suppressed (get_ipython()._showtraceback)
+            cell.outputs.append(nbformat.v4.new_output(
+                "error", ename=str(content.get("ename"))[:200],
+                evalue=str(content.get("evalue"))[:2000], traceback=[]))
+
     deadline: list[float] = []
 
     def remaining(cell) -> float:
@@ -220,6 +237,7 @@ def execute(job: Path, task: dict) -> dict:
                                        "connection_file": str(work / ".kernel.json")}})
     client = Client(nb, config=config, timeout_func=remaining, kernel_name=task["kernel"],
                     kernel_manager_class=Manager, allow_errors=True,
+                    on_cell_execute=started, on_cell_executed=finished,
                     interrupt_on_timeout=False, shutdown_kernel="immediate",
                     record_timing=False, startup_timeout=float(task["startup_timeout"]),
                     resources={"metadata": {"path": str(work)}})

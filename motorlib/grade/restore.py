@@ -46,8 +46,9 @@ __all__ = ["DROPPED", "Reference", "Workbook", "load_workbook", "is_check_cell",
            "counted"]
 
 #: Cell metadata key where the grading process notes the records it did not keep:
-#: ``{"dropped": n}`` in a restored check cell over its budget, ``{"elsewhere": n}`` in
-#: any other cell (whose records are not kept at all: they count for nothing).
+#: ``{"dropped": n}`` in a restored check cell over its budget, ``{"unfinished": 1}`` in
+#: one stopped by an error, the time limit or a dead kernel, ``{"elsewhere": n}`` in any
+#: other cell (whose records are not kept at all: they count for nothing).
 DROPPED = "motorlib_grade_records"
 
 _CHECK_CALL = re.compile(r"\bcheck\.(?!claim\b)[a-z_]+\s*\(")
@@ -183,8 +184,10 @@ def counted(nb: dict, reference: Reference, records) -> tuple[list[dict], list[s
     In a restored cell only the check names that cell shows in the workbook count (a
     record under another name is ignored); a cell whose records the grading process had
     to drop (:data:`DROPPED`, over its budget) counts each of its checks as FAIL, so
-    that extra records can never crowd out a real one. ``records`` reads one cell's
-    records: :func:`motorlib.grade.gradebook.records`.
+    that extra records can never crowd out a real one, and so does a cell that did not
+    finish without an error (a record shown before the error may be one that student
+    code forged). ``records`` reads one cell's records:
+    :func:`motorlib.grade.gradebook.records`.
     """
     found: dict[str, dict] = {}
     problems: list[str] = []
@@ -207,6 +210,10 @@ def counted(nb: dict, reference: Reference, records) -> tuple[list[dict], list[s
         if meta.get("dropped"):
             problems.append(f"a check cell showed {meta['dropped']} records over its budget: "
                             "its checks count as FAIL")
+        if meta.get("unfinished"):
+            problems.append("a check cell stopped before it finished (an error, the time "
+                            "limit or a dead kernel): its checks count as FAIL")
+        if meta.get("dropped") or meta.get("unfinished"):
             for name in allowed:
                 found[name] = {"check": name, "status": "FAIL", "passed": False,
                                "answer": None, "numbers": {}}

@@ -4,7 +4,8 @@ With bubblewrap (``bwrap``, Debian package ``bubblewrap``) the kernel sees
 the system read-only, a private ``/tmp``, ``/run`` and ``/dev/shm``, no network (its own
 network namespace holds only a loopback device), its own process numbers
 (it cannot signal any process outside), the grader's home folder, the
-submission folders and the reference solutions (``instructor/``) hidden, and
+submission folders and the workbook's folder hidden (but for the package and the
+recordings: not the reference solutions in ``instructor/``, ``.git`` or ``build/``), and
 can write only in its working folder. In
 every isolation the kernel gets a clean environment (no tokens or keys of
 the grader's) and process limits: address space and file size (``memory``),
@@ -50,8 +51,19 @@ TMPFS_SIZE = 256 * 2**20
 #: (:attr:`Sandbox.disk`; the folder is on the grader's disk, not in RAM).
 DISK_LIMIT, ENTRY_LIMIT = 2**30, 10_000
 
-#: The workbook's reference solutions: hidden from every sandboxed kernel.
-SOLUTIONS = Path(__file__).resolve().parents[2] / "instructor"
+#: The workbook's folder. A sandboxed kernel sees only :data:`SHOWN` of it (and what its
+#: Python needs, a virtual environment inside it say): not the reference solutions
+#: (:data:`SOLUTIONS`), nor the history in ``.git`` or ``build/``'s solved notebooks.
+WORKBOOK_ROOT = Path(__file__).resolve().parents[2]
+SHOWN = ("motorlib", "data")
+
+
+def _workbook_folder() -> list[Path]:
+    """[WORKBOOK_ROOT] when motorlib runs from the workbook's folder (with its notebooks),
+    [] when it is installed elsewhere (site-packages must then stay whole)."""
+    return [WORKBOOK_ROOT] if (WORKBOOK_ROOT / "notebooks").is_dir() else []
+
+SOLUTIONS = WORKBOOK_ROOT / "instructor"
 
 # Applied by a tiny interpreter (no site, no user paths) that then becomes the kernel:
 # memory, CPU seconds, tasks (0: not set), a cgroup.procs file to join ("" : none).
@@ -111,10 +123,11 @@ def _needed_paths() -> list[Path]:
     """The folders a kernel of this Python must read: interpreter, libraries, packages."""
     paths = {Path(sys.executable).resolve().parent.parent, Path(sys.prefix),
              Path(sys.base_prefix), Path(sys.exec_prefix),
-             Path(__file__).resolve().parents[2]}        # motorlib and the workbook's data
+             *(WORKBOOK_ROOT / name for name in SHOWN)}   # motorlib and the recordings
     paths.update(Path(p) for p in sys.path if p)
     paths.update(Path(p) for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p)
-    return sorted(p.resolve() for p in paths if p.exists())
+    # the workbook's folder itself is on sys.path for motorlib only: SHOWN stands for it
+    return sorted({p.resolve() for p in paths if p.exists()} - set(_workbook_folder()))
 
 
 def _under(path: Path, folders: Iterable[Path]) -> bool:
@@ -172,7 +185,7 @@ class Sandbox:
     def _bwrap(self, work: Path) -> list[str]:
         # /tmp and the grader's temporary folder (classmates' copies), /run (sockets)
         covered = [Path("/tmp"), Path(tempfile.gettempdir()).resolve(), Path("/run"),
-                   Path.home().resolve()]
+                   Path.home().resolve(), *_workbook_folder()]
         args = [shutil.which("bwrap") or "bwrap", "--unshare-all", "--die-with-parent",
                 "--new-session", "--cap-drop", "ALL", "--unsetenv", "JPY_PARENT_PID",
                 "--ro-bind", "/", "/", "--dev", "/dev", "--proc", "/proc",
