@@ -33,6 +33,7 @@ Examples
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -94,7 +95,7 @@ def _response(u: np.ndarray, dt: float, K: float, tau: float, delay: float,
     """Exact sampled response of K/(tau s + 1) e^{-delay s} to u held per sample."""
     a = math.exp(-dt / tau)
     m, f = divmod(delay / dt, 1.0)
-    m = int(m)
+    m = min(int(m), u.size)        # a delay past the record: u[0] all along
     late = math.exp(-(1.0 - f) * dt / tau)
     b0 = K * (1.0 - late)                       # weight of u[k - m]
     b1 = K * late * (1.0 - math.exp(-f * dt / tau))  # weight of u[k - m - 1]
@@ -141,6 +142,9 @@ def first_order_response(t: object, u: object, K: float, tau: float, delay: floa
     True
     """
     t, u, dt = _time_and_input(t, u)
+    for name, value in (("K", K), ("tau", tau), ("delay", delay), ("y0", y0)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise ValueError(f"{name} must be a number, got {value!r}")
     for name, value in (("K", K), ("y0", y0)):
         if not math.isfinite(value):
             raise ValueError(f"{name} must be finite, got {value!r}")
@@ -474,6 +478,9 @@ def fit_first_order(t: object, u: object, y: object, delay: bool = False,
     >>> round(rest.K, 1), rest.fit_percent < fit.fit_percent
     (14.5, True)
     """
+    for name, flag in (("delay", delay), ("from_rest", from_rest)):
+        if not isinstance(flag, bool | np.bool_):
+            raise ValueError(f"{name} must be True or False (whether to fit it), got {flag!r}")
     n_params = 3 + (not from_rest) + bool(delay)
     t, u, y, dt = _check_record(t, u, y, n_params)
     try:

@@ -21,6 +21,7 @@ Examples
 from __future__ import annotations
 
 import math
+import numbers
 import re
 import warnings
 from dataclasses import dataclass, fields, replace
@@ -262,7 +263,7 @@ class MotorParams:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise ValueError(
                     f"MotorParams: {f.name} must be a number in SI units, got {value!r} "
                     "(to give units, use motorlib.params_from_datasheet)"

@@ -371,3 +371,32 @@ def test_a_step_right_after_the_start_leaves_the_operating_point_uncertain():
     width = {name: f.ci["K"][1] - f.ci["K"][0] for name, f in (("a", a), ("b", b))}
     assert width["a"] > 20 * width["b"]
     assert b.ci["K"][0] < 17.5 < b.ci["K"][1] and a.ci["K"][0] < 17.5 < a.ci["K"][1]
+
+
+@pytest.mark.parametrize("delay", [2.0, 2.5, 5.0])
+def test_a_delay_past_the_record_keeps_its_length(delay):
+    # closed form: the input never arrives, so the output is the response to u[0] = 1 V
+    t = np.arange(0, 2, 0.01)
+    u = 1.0 + ml.step(t, amplitude=1.0, start=0.5)
+    y = ml.first_order_response(t, u, 1.0, 0.1, delay=delay)
+    assert y.shape == t.shape
+    np.testing.assert_allclose(y, 1 - np.exp(-t / 0.1), atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["K", "tau", "delay", "y0"])
+@pytest.mark.parametrize("bad", ["0.1", None, True])
+def test_response_parameters_must_be_numbers(name, bad):
+    t = np.arange(0, 1, 0.01)
+    args = {"K": 1.0, "tau": 0.1, "delay": 0.0, "y0": 0.0} | {name: bad}
+    with pytest.raises(ValueError, match=f"^{name} must be a number, got"):
+        ml.first_order_response(t, np.ones(t.size), **args)
+
+
+@pytest.mark.parametrize("flag", ["delay", "from_rest"])
+def test_fit_switches_must_be_booleans(flag):
+    t = ml.time_vector(2.0, 0.01)
+    u = ml.square(t, 1.0, 0.5)
+    y = ml.first_order_response(t, u, 2.0, 0.1)
+    with pytest.raises(ValueError, match=f"{flag} must be True or False"):
+        ml.fit_first_order(t, u, y, **{flag: "no"})
+    assert ml.fit_first_order(t, u, y, **{flag: np.bool_(False)}).K == pytest.approx(2.0)

@@ -10,6 +10,7 @@ and the total 2.21e-5 kg m^2.
 import math
 import warnings
 
+import numpy as np
 import pytest
 
 import motorlib as ml
@@ -112,6 +113,15 @@ def test_non_numbers_are_rejected():
         ml.DCMCT.with_(R="10.6 ohm")
     with pytest.raises(ValueError, match="disk_mass .* >= 0"):
         ml.DCMCT.with_(disk_mass=-0.1)
+    with pytest.raises(ValueError, match="R must be a number in SI units"):
+        ml.DCMCT.with_(R=True)
+
+
+def test_numpy_numbers_are_numbers():
+    # values read from an array (a fit, a .mat file) are numpy scalars, not Python floats
+    rig = ml.DCMCT.with_(R=np.float32(10.6), disk_mass=np.int64(0))
+    assert (rig.R, rig.disk_mass) == (pytest.approx(10.6), 0.0)
+    assert type(rig.R) is float and type(rig.disk_mass) is float
 
 
 def test_inductance_slip_warns_and_datasheet_value_does_not():
