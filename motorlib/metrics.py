@@ -269,8 +269,9 @@ def tracking_metrics(t: object, r: object, y: object, level: float | None = None
     when the record holds a whole half period after it: up to the next edge, or, for
     the last edge, at least as many samples as the shortest half period between edges.
     For each full edge, :func:`step_metrics` is taken over that half period with
-    ``y_initial`` = the reference just before the edge and ``y_final`` = the reference
-    just after it, and times measured from the edge.
+    ``y_initial`` and ``y_final`` the reference's levels before and after the edge (its
+    medians over the half periods before and after it: a sample caught mid-edge, or noise
+    on a recorded reference, does not move them), and times measured from the edge.
 
     Parameters
     ----------
@@ -314,9 +315,10 @@ def tracking_metrics(t: object, r: object, y: object, level: float | None = None
     full = np.ones(all_edges.size, dtype=bool)
     # the last edge is full only if a whole (shortest) half period follows it
     full[-1] = all_edges.size >= 2 and ends[-1] - all_edges[-1] >= np.diff(all_edges).min()
+    starts = np.concatenate([[0], all_edges[:-1]])
     per_edge = []
-    for k, end in zip(all_edges[full], ends[full], strict=True):
-        r_before, r_after = float(r[k - 1]), float(r[k])
+    for start, k, end in zip(starts[full], all_edges[full], ends[full], strict=True):
+        r_before, r_after = float(np.median(r[start:k])), float(np.median(r[k:end]))
         m = step_metrics(t[k:end], y[k:end], y_final=r_after, y_initial=r_before)
         m.update(edge_index=int(k), edge_time=float(t[k]),
                  direction=1 if r_after > r_before else -1, amplitude=r_after - r_before)

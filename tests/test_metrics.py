@@ -217,3 +217,21 @@ def test_step_metrics_names_a_level_that_is_no_number(kwargs, match):
     t = np.linspace(0, 1, 101)
     with pytest.raises(ValueError, match=match):
         ml.step_metrics(t, 1 - np.exp(-5 * t), **kwargs)
+
+
+def test_tracking_levels_ignore_a_sample_caught_mid_edge_and_noise():
+    # closed form for a first-order lag: no overshoot, 2 % settling at tau ln 50 = 0.313 s
+    t = ml.time_vector(10.0, 1e-3)
+    r = ml.square(t, 1.0, 0.4)
+    y = ml.first_order_response(t, r, K=1.0, tau=0.08)
+    clean = ml.tracking_metrics(t, r, y)
+    mid = r.copy()
+    k = np.flatnonzero(np.diff(r)) + 1
+    mid[k] = 0.1 * r[k]                                  # one sample on the way
+    noisy = r + np.random.default_rng(0).normal(0.0, 0.01, r.size)
+    for reference in (mid, noisy):
+        tm = ml.tracking_metrics(t, reference, y, hysteresis=0.1)
+        assert [e["amplitude"] for e in tm.per_edge] == pytest.approx(
+            [e["amplitude"] for e in clean.per_edge], abs=2e-3)
+        assert tm.mean["overshoot"] < 0.5 and tm.mean["settled"]
+        assert tm.mean["settling_time"] == pytest.approx(0.08 * np.log(50), abs=2e-3)
