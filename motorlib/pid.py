@@ -67,8 +67,8 @@ class PID:
     kp, ki, kd : float
         Proportional (V/rad), integral (V/(rad s)) and derivative (V s/rad) gains.
     bsp, bsd : float
-        Setpoint weights of the proportional and derivative terms (1 = act on the
-        error, 0 = act on the measurement only).
+        Setpoint weights of the proportional and derivative terms, from 0 to 1 (1 = act
+        on the error, 0 = act on the measurement only).
     tf : float
         Derivative filter time constant (s), >= 0 (0 = ideal derivative).
     u_min, u_max : float
@@ -115,6 +115,11 @@ class PID:
     def __post_init__(self) -> None:
         for name in ("kp", "ki", "kd", "bsp", "bsd"):
             object.__setattr__(self, name, number(f"PID: {name}", getattr(self, name)))
+        for name in ("bsp", "bsd"):     # the DCMCT's weights, as in Astrom-Hagglund sec. 3.4
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"PID: {name} must be a setpoint weight from 0 to 1 (1 acts "
+                                 f"on the error, 0 on the measurement only), got "
+                                 f"{getattr(self, name)!r}")
         tf = _real("tf", self.tf)
         if not (math.isfinite(tf) and tf >= 0):
             raise ValueError(f"PID: tf must be a derivative filter time constant >= 0 s, "

@@ -41,6 +41,9 @@ def test_closed_loop_has_unit_dc_gain_and_the_characteristic_polynomial(model2):
     (dict(kp=float("nan")), "kp must be a finite"),
     (dict(kp=1, antiwindup="magic"), "antiwindup must be one of"),
     (dict(kp=1, ts=0.0), "ts must be None or a time > 0"),
+    (dict(kp=1, bsp=2.0), "bsp must be a setpoint weight from 0 to 1"),
+    (dict(kp=1, bsp=-1.0), "bsp must be a setpoint weight from 0 to 1"),
+    (dict(kp=1, bsd=1.5), "bsd must be a setpoint weight from 0 to 1"),
 ])
 def test_pid_rejects_bad_settings(kwargs, match):
     with pytest.raises(ValueError, match=match):
