@@ -646,6 +646,17 @@ def test_hostile_files(tmp_path):
     inside = subs / "ok.ipynb"
     nbformat.write(stored([check_output(ml.check.close_to("x", 2.0, 2.0))]), inside)
     (subs / "twin.ipynb").symlink_to(inside)          # a link that stays inside is read
+    (subs / "loop.ipynb").symlink_to(subs / "loop.ipynb")
+    # one student's notebook twice (a file and a folder): that row says so, the rest go on
+    nbformat.write(stored([]), subs / "pat.ipynb")
+    (subs / "pat").mkdir()
+    nbformat.write(stored([]), subs / "pat" / "pat.ipynb")
+    versions = {"float": 4.0, "true": True, "nan": float("nan")}
+    for name, version in versions.items():
+        (subs / f"v_{name}.ipynb").write_text(json.dumps(
+            {"cells": [], "metadata": {}, "nbformat": version, "nbformat_minor": 5}))
+    bom = nbformat.writes(stored([check_output(ml.check.close_to("x", 2.0, 2.0))]))
+    (subs / "bom.ipynb").write_bytes(b"\xef\xbb\xbf" + bom.encode())
     out = tmp_path / "g.csv"
     grade.main([str(subs), "--out", str(out), "--no-execute"])
     text = out.read_text()
@@ -657,7 +668,13 @@ def test_hostile_files(tmp_path):
     assert rows["huge"]["status"] == "not a notebook: larger than the 25 MB limit"
     assert rows["many"]["status"] == "not a notebook: 100000 cells, over the 5000 cell limit"
     assert rows["deep"]["status"] == "not a notebook: JSON nested too deeply"
-    assert rows["ok"]["x"] == rows["twin"]["x"] == "PASS"
+    assert rows["ok"]["x"] == rows["twin"]["x"] == rows["bom"]["x"] == "PASS"
+    assert rows["loop"]["status"] == "refused: a symbolic link that leads nowhere (a loop)"
+    assert rows["pat"]["status"] == ("refused: 'pat.ipynb', 'pat/pat.ipynb' are all this "
+                                     "student's notebook 'pat'; keep one of them")
+    for name, version in versions.items():
+        assert rows[f"v_{name}"]["status"] == (
+            f"not a notebook: nbformat is {version!r}, not a version number")
     # a notebook cannot widen everyone's table by thousands of columns
     assert rows["wide"]["checks"] == "200" and "c200" not in rows["wide"]
     assert rows["wide"]["notes"] == "ignored 101 malformed check records (over 200 check records)"

@@ -46,19 +46,18 @@ import json
 import math
 import os
 import signal
-import stat
 import subprocess
 import sys
 import tempfile
 import time
-import warnings
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..check import MIME_TYPE
 from ..paths import not_an_earlier_output, write_atomic
 from .gradebook import is_gradebook, load_points, notes, records, table, write_csv
+from .reading import SIZE_LIMIT, describe, load, resolved, why_refused
 from .restore import Workbook, counted, load_workbook
 from .sandbox import ENTRY_LIMIT, Sandbox, bwrap_works, kill_group, remove_tree
 from .tasks import pids_group, remove_pids_group, task_limit
@@ -77,7 +76,7 @@ class Submission:
     ``notebook`` names the notebook among the student's: its path in the
     student's folder without ``.ipynb`` (``01_theory_model``, ``old/01_theory_model``).
     ``named``: the file was named on the command line, so its folder (``root``) may be
-    the student's own.
+    the student's own. ``refused``: why it is not graded (the row's status), if so.
     """
 
     student: str
@@ -85,6 +84,7 @@ class Submission:
     root: Path
     notebook: str
     named: bool = False
+    refused: str = ""
 
 
 @dataclass
@@ -169,19 +169,22 @@ def find_submissions(paths: Iterable[str | os.PathLike]) -> list[Submission]:
         shared = names.count(f.name) > 1
         found.append(Submission(f.parent.resolve().name if shared else f.stem, f, f.parent,
                                 f.stem, named=True))
-    keys = [(s.student, s.notebook) for s in found]
-    for key in set(keys):
-        if keys.count(key) > 1:
-            twins = [str(s.path) for s in found if (s.student, s.notebook) == key]
-            raise ValueError(f"submissions {twins} are all student {key[0]!r}'s notebook "
-                             f"{key[1]!r}; pass only one of them")
+    kept = []
+    for sub in found:
+        twins = [s for s in found if (s.student, s.notebook) == (sub.student, sub.notebook)]
+        if len(twins) == 1:
+            kept.append(sub)
+        elif any(s.named for s in twins) or len({s.root for s in twins}) > 1:
+            # the command line names one notebook twice: the instructor's to fix, at once
+            raise ValueError(f"submissions {[str(s.path) for s in twins]} are all student "
+                             f"{sub.student!r}'s notebook {sub.notebook!r}; pass only one "
+                             "of them")
+        elif sub is twins[0]:     # a student's own layout: one row says so, the rest go on
+            names = ", ".join(sorted(repr(str(s.path.relative_to(s.root))) for s in twins))
+            kept.append(replace(sub, refused=f"refused: {names} are all this student's "
+                                             f"notebook {sub.notebook!r}; keep one of them"))
+    found = kept
     return found
-
-
-def _describe(exc: BaseException) -> str:
-    """``ExceptionName: first line of the message``."""
-    first = str(exc).strip().splitlines()
-    return type(exc).__name__ + (f": {first[0]}" if first else "")
 
 
 def _first_error(nb: dict) -> str | None:
@@ -196,9 +199,6 @@ def _first_error(nb: dict) -> str | None:
     return None
 
 
-#: Largest notebook file graded (bytes) and most cells: a bigger one is refused unread.
-SIZE_LIMIT, CELL_LIMIT = 25_000_000, 5_000
-
 #: Characters of printed text (each of stdout, stderr) a graded notebook may send.
 OUTPUT_LIMIT = 2_000_000
 
@@ -208,61 +208,6 @@ STARTUP_LIMIT = 90.0
 
 #: Address space a graded kernel may use (bytes), unless told otherwise.
 MEMORY_LIMIT = 4 * 2**30
-
-_KINDS = [(stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket"),
-          (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device")]
-
-
-def _refusal(path: Path, root: Path) -> str | None:
-    """Why ``path`` is not read at all: a link out of ``root``, or not a regular file."""
-    target = path.resolve()
-    if target != root.resolve() and root.resolve() not in target.parents:
-        return "refused: a symbolic link to outside the submissions folder"
-    try:
-        mode = target.stat().st_mode
-    except OSError as exc:
-        return f"error: {_describe(exc)}"
-    for test, kind in _KINDS:
-        if test(mode):
-            return f"not a notebook: {kind}, not a file"
-    return None
-
-
-def _load(path: Path):
-    """The notebook at ``path`` (nbformat v4) within the size limits, or why it is not one."""
-    import nbformat
-    from nbformat.validator import ValidationError
-
-    try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
-        with os.fdopen(fd, "rb") as f:
-            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
-                return None, "not a notebook: not a regular file"
-            data = f.read(SIZE_LIMIT + 1)
-    except OSError as exc:
-        return None, f"error: {_describe(exc)}"
-    if len(data) > SIZE_LIMIT:
-        return None, f"not a notebook: larger than the {SIZE_LIMIT / 1e6:g} MB limit"
-    try:
-        parsed = json.loads(data)
-    except RecursionError:
-        return None, "not a notebook: JSON nested too deeply"
-    except ValueError as exc:
-        return None, f"not a notebook: Notebook does not appear to be JSON: {_describe(exc)[:80]}"
-    cells = parsed.get("cells") if isinstance(parsed, dict) else None
-    if isinstance(cells, list) and len(cells) > CELL_LIMIT:
-        return None, f"not a notebook: {len(cells)} cells, over the {CELL_LIMIT} cell limit"
-    try:
-        with warnings.catch_warnings():       # nbformat repairs duplicate or missing ids
-            warnings.simplefilter("ignore")
-            nb = nbformat.reads(data.decode("utf-8"), as_version=4)
-            nbformat.validate(nb)
-    except (UnicodeDecodeError, ValueError, KeyError, AttributeError, TypeError,
-            RecursionError, ValidationError) as exc:
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        return None, f"not a notebook: {reason[:120]}"
-    return nb, None
-
 
 def _execute(nb, sandbox: Sandbox, timeout: float, kernel_name: str,
              protected: Sequence[str] = ()):
@@ -375,7 +320,7 @@ def grade_notebook(path: str | os.PathLike, student: str | None = None, *, execu
     root = Path(root) if root is not None else path.parent
     start = time.perf_counter()
     grade = Grade(student or path.stem, path.stem, "ok")
-    refusal = _refusal(path, root)
+    refusal = why_refused(path, root)
     if refusal is not None:
         grade.status = refusal
         return grade
@@ -386,7 +331,7 @@ def grade_notebook(path: str | os.PathLike, student: str | None = None, *, execu
             f"({len(files)} other files: {', '.join(files[:3])}{', ...' if files[3:] else ''})"
             if files else "(empty)")
         return grade
-    nb, problem = _load(path)
+    nb, problem = load(path)
     reference = workbook.match(nb, path.stem) if workbook and nb is not None and execute \
         else None
     if nb is None:
@@ -403,7 +348,7 @@ def grade_notebook(path: str | os.PathLike, student: str | None = None, *, execu
             grade.status, nb = _execute(nb, sandbox, timeout, kernel_name,
                                         reference.check_ids if reference else ())
         except Exception as exc:  # any failure becomes this row's status
-            grade.status, nb = f"error: {_describe(exc)}", None
+            grade.status, nb = f"error: {describe(exc)}", None
         if grade.status == "ok":
             grade.status = _first_error(nb) or "ok"
     else:
@@ -450,11 +395,13 @@ def _check_timeout(timeout: float) -> None:
 
 
 def _grade_one(submission: Submission, **options) -> Grade:
+    if submission.refused:
+        return Grade(submission.student, submission.notebook, submission.refused)
     try:
         grade = grade_notebook(submission.path, submission.student, root=submission.root,
                                **options)
     except Exception as exc:  # the batch goes on; the row says what happened
-        grade = Grade(submission.student, "", f"error: grading failed: {_describe(exc)}")
+        grade = Grade(submission.student, "", f"error: grading failed: {describe(exc)}")
     grade.notebook = submission.notebook
     return grade
 
@@ -581,8 +528,10 @@ def _output_problem(out: Path, other: Path | None, force: bool,
     ``own`` tells an earlier output of the grader (``what``) from any other file, which
     is never replaced, whatever the flags.
     """
-    target = out.resolve()
-    if other is not None and target == other.resolve():
+    target = resolved(out)
+    if target is None:
+        return f"{str(out)!r} is a symbolic link that leads nowhere (a loop)"
+    if other is not None and target == resolved(other):
         return f"--out and --html are the same file {str(out)!r}"
     if out.is_dir():
         return f"{str(out)!r} is a folder; name the file to write"
@@ -590,7 +539,7 @@ def _output_problem(out: Path, other: Path | None, force: bool,
         # a folder given: its subfolders are students'; a file given: its own folder may be
         root = sub.root.resolve()
         student_folder = root in target.parent.parents or (sub.named and target.parent == root)
-        if target == sub.path.resolve() or student_folder:
+        if target == resolved(sub.path) or student_folder:
             return f"{str(out)!r} is a submission or in a student's folder; write it elsewhere"
     if out.exists() and not force:
         return f"{str(out)!r} exists; pass --force to replace it"
