@@ -142,6 +142,11 @@ SUBMISSIONS = {
 }
 
 SUBMISSIONS["ida"].cells[4].id = SUBMISSIONS["ida"].cells[3].id
+# saved by an old Jupyter (nbformat 4.4: no cell ids), right answers, one check cell deleted
+SUBMISSIONS["nell"] = derive(EXERCISE, RIGHT, delete={3})
+SUBMISSIONS["nell"].nbformat_minor = 4
+for _cell in SUBMISSIONS["nell"].cells:
+    del _cell["id"]
 
 
 @pytest.fixture(scope="module")
@@ -177,8 +182,8 @@ def graded(tmp_path_factory):
 def test_every_submission_gets_a_row(graded):
     assert graded["run"].returncode == 0, graded["run"].stderr[-2000:]
     assert sorted(graded["rows"]) == ["alice", "bob", "carol", "dan", "ed", "eve", "fay", "hal",
-                                      "ida", "joe", "kim", "liam", "mallory", "max", "nina",
-                                      "oscar", "otto", "stan"]
+                                      "ida", "joe", "kim", "liam", "mallory", "max", "nell",
+                                      "nina", "oscar", "otto", "stan"]
 
 
 def test_correct_submission_passes(graded):
@@ -189,6 +194,15 @@ def test_correct_submission_passes(graded):
     assert float(alice["x | answer"]) == 2.0
     assert float(alice["poles of Model 1 (velocity) | pole_2"]) == pytest.approx(-12916.05)
     assert alice["isolation"] == ("bwrap" if sandbox.bwrap_works() else "rlimits")
+
+
+def test_a_notebook_without_cell_ids_is_graded_like_the_others(graded):
+    nell = graded["rows"]["nell"]
+    assert nell["status"] == "ok"
+    assert (nell["x"], nell["poles of Model 1 (velocity)"], nell["passed"]) == ("PASS", "PASS",
+                                                                              "2")
+    assert nell["notes"] == ("matched 3 cells without the workbook's ids by their source; "
+                             "re-inserted 1 deleted check cell")
 
 
 def test_wrong_submission_fails_with_its_answer(graded):

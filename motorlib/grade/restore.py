@@ -5,7 +5,10 @@ delete it, or display a hand-made check record from any cell. So, before a
 submission is executed, every check cell of the workbook notebook it comes
 from (matched by the cells' ids, else by file name) is restored by cell id:
 an edited one gets the workbook's source back, a deleted one is re-inserted
-after the nearest workbook cell before it that the submission still has.
+after the nearest workbook cell before it that the submission still has. A notebook
+saved without cell ids (nbformat before 4.5) first gets the ids of the workbook cells
+its cells still equal, in order; its deleted check cells then go before the nearest
+such cell after them (its answer cells, edited, match none).
 Only the outputs of those restored cells count, and when a cell shows one
 check several times, the worst status counts (FAIL, then TODO, then PASS),
 so extra records can never turn a FAIL into a PASS.
@@ -116,6 +119,7 @@ class Reference:
         import nbformat
 
         nb = copy.deepcopy(submission)
+        adopted = self._adopt_ids(nb)
         edited = deleted = 0
         ref_cells = self.nb["cells"]
         for position, ref in enumerate(ref_cells):
@@ -130,14 +134,46 @@ class Reference:
                 nb.cells[index[ref["id"]]] = nbformat.from_dict(clean)
                 continue
             deleted += 1
-            before = [index[c.get("id")] for c in ref_cells[:position] if c.get("id") in index]
-            nb.cells.insert(max(before) + 1 if before else 0, nbformat.from_dict(clean))
-        changes = []
+            if adopted:   # the answer cells, edited, found no id: before the next known cell
+                after = [index[c.get("id")] for c in ref_cells[position + 1:]
+                         if c.get("id") in index]
+                at = min(after) if after else len(nb.cells)
+            else:
+                before = [index[c.get("id")] for c in ref_cells[:position]
+                          if c.get("id") in index]
+                at = max(before) + 1 if before else 0
+            nb.cells.insert(at, nbformat.from_dict(clean))
+        changes = [f"matched {adopted} cells without the workbook's ids by their source"] \
+            if adopted else []
         if edited:
             changes.append(f"restored {edited} edited check cell{'s' * (edited > 1)}")
         if deleted:
             changes.append(f"re-inserted {deleted} deleted check cell{'s' * (deleted > 1)}")
         return nb, changes
+
+
+    def _adopt_ids(self, nb) -> int:
+        """Give the cells that carry none of this notebook's ids (an old Jupyter saves no
+        ids, nbformat < 4.5) the id of the next workbook cell they still equal, in order,
+        so that the check cells go back where they belong; how many got one."""
+        ref_cells = self.nb["cells"]
+        position = {c.get("id"): i for i, c in enumerate(ref_cells) if c.get("id")}
+        taken = {c.get("id") for c in nb.cells} & set(position)
+        start = adopted = 0
+        for cell in nb.cells:
+            if cell.get("id") in position:
+                start = max(start, position[cell["id"]] + 1)
+                continue
+            for i in range(start, len(ref_cells)):
+                ref = ref_cells[i]
+                if ref.get("id") not in taken and ref.get("cell_type") == cell.get(
+                        "cell_type") and ref.get("source") == cell.get("source"):
+                    cell["id"], start, adopted = ref["id"], i + 1, adopted + 1
+                    taken.add(ref["id"])
+                    break
+        if adopted:               # ids exist from nbformat 4.5 on
+            nb["nbformat"], nb["nbformat_minor"] = 4, max(nb.get("nbformat_minor", 0), 5)
+        return adopted
 
 
 @dataclass(frozen=True)
@@ -150,14 +186,27 @@ class Workbook:
 
     def match(self, submission, name: str) -> Reference | None:
         """The notebook ``submission`` comes from: most cell ids in common, else the one
-        whose name is in the submission's file name ``name``; None if neither."""
+        whose name is in the submission's file name ``name``, else (a notebook saved
+        without ids) the one more than half of whose text and check cells it holds
+        unchanged; None if none."""
         ids = {c.get("id") for c in submission.cells}
         shared = [(len(ids & {c.get("id") for c in r.nb["cells"]}), r) for r in self.references]
         best = max(shared, key=lambda pair: pair[0], default=(0, None))
         if best[0] > 0:
             return best[1]
         named = [r for r in self.references if r.name in name]
-        return max(named, key=lambda r: len(r.name)) if named else None
+        if named:
+            return max(named, key=lambda r: len(r.name))
+        sources = {(c.get("cell_type"), c.get("source")) for c in submission.cells}
+
+        def alike(ref: Reference) -> float:     # of the cells a student does not edit
+            fixed = [(c.get("cell_type"), c.get("source")) for c in ref.nb["cells"]
+                     if c.get("cell_type") == "markdown" or c.get("id") in ref.check_ids]
+            return sum(key in sources for key in fixed) / max(len(fixed), 1)
+
+        best = max(((alike(r), r) for r in self.references), key=lambda pair: pair[0],
+                   default=(0.0, None))
+        return best[1] if best[0] > 0.5 else None
 
 
 def load_workbook(folder: str | os.PathLike) -> Workbook:
