@@ -161,14 +161,16 @@ def huge_dataset_v73(path: Path) -> Path:
     return _v73(path, build)
 
 
-def external_link_v73(path: Path, target: Path) -> Path:
-    """A file whose variable ``_ext`` is an HDF5 external link to ``target``:/data."""
+def external_link_v73(path: Path, target: Path, relative: bool = False) -> Path:
+    """A file whose variable ``_ext`` is an HDF5 external link to ``target``:/data (named
+    by its absolute path, or with ``relative`` by its name alone, beside ``path``)."""
     import h5py
 
     with h5py.File(target, "w") as g:
         ds = g.create_dataset("data", data=np.arange(10.0).reshape(2, 5))
         ds.attrs["MATLAB_class"] = np.bytes_("double")
-    return _v73(path, lambda f: f.__setitem__("_ext", h5py.ExternalLink(str(target), "/data")))
+    name = target.name if relative else str(target)
+    return _v73(path, lambda f: f.__setitem__("_ext", h5py.ExternalLink(name, "/data")))
 
 
 def hidden_refs_v73(path: Path, kind: str) -> Path:

@@ -369,6 +369,23 @@ def test_external_link_is_reported(tmp_path):
     assert ml.labdata.same_mat_value(_values(r.output), _values(src))
 
 
+def test_a_relative_external_link_is_never_copied_away_from_its_file(tmp_path, monkeypatch):
+    # HDF5 finds "target.h5" beside the file holding the link: a copy elsewhere would
+    # point at nothing, whatever folder it is read from
+    src = crafted.external_link_v73(tmp_path / "ext.mat", tmp_path / "target.h5", relative=True)
+    before = src.read_bytes()
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    [r] = ml.repair_files([src], out=tmp_path / "out", progress=False)
+    assert r.status == "failed" and "external link to 'target.h5'" in r.line()
+    assert "--in-place" in r.line() and src.read_bytes() == before
+    assert not (tmp_path / "out" / "ext.mat").exists()
+    [r] = ml.repair_files([src], in_place=True, progress=False)
+    assert r.status == "fixed" and "external link" in r.line()
+    assert ml.labdata.same_mat_value(_values(src), _values(r.backup))
+
+
 # --- crafted files never stop a batch ---
 
 def test_crafted_files_fail_and_the_batch_goes_on(tmp_path, capsys):
@@ -415,3 +432,33 @@ def test_long_names_special_files_and_a_full_disk(tmp_path, monkeypatch):
     [r] = ml.repair_files([long], out=tmp_path / "full", progress=False)
     assert r.status == "failed" and "No space left" in r.reason
     assert list((tmp_path / "full").iterdir()) == []    # no temporary file left behind
+
+
+def test_v73_force_with_the_same_data_keeps_no_copy(tmp_path):
+    # HDF5 lists '1a' -> 'x1a' after 'b' (alphabetical): the order differs, the data do not
+    src = write_v73(tmp_path / "run.mat", {"1a": RUN, "b": 2 * RUN})
+    out = tmp_path / "out"
+    for _ in range(3):
+        [r] = ml.repair_files([src], out=out, force=True, progress=False)
+        assert r.ok and r.backup is None
+    assert sorted(p.name for p in out.iterdir()) == ["run.mat"]
+
+
+def test_a_file_named_safely_keeps_its_name_beside_one_renamed_to_it(tmp_path):
+    ml.labdata.write_mat_raw_names(tmp_path / "a b.mat", {"a b": RUN})
+    ml.labdata.write_mat_raw_names(tmp_path / "aB.mat", {"aB": 2 * RUN})
+    out = tmp_path / "out"
+    results = {r.source.name: r.output.name for r in
+               ml.repair_files([tmp_path], out=out, progress=False)}
+    assert results == {"a b.mat": "aB_1.mat", "aB.mat": "aB.mat"}
+    assert np.array_equal(_values(out / "aB.mat")[0], 2 * RUN)
+
+
+def test_a_link_to_a_file_does_not_hide_the_file(tmp_path):
+    # 'a.mat' -> 'b.mat' sorts first; the file itself is repaired, under its own name
+    src = ml.labdata.write_mat_raw_names(tmp_path / "b.mat", {"1 b": RUN})
+    (tmp_path / "a.mat").symlink_to(src)
+    [r] = ml.repair_files([tmp_path], in_place=True, progress=False)
+    assert (r.status, r.source) == ("fixed", src)
+    [r] = ml.repair_files([tmp_path / "a.mat", src], out=tmp_path / "out", progress=False)
+    assert r.output.name == "b.mat"

@@ -252,11 +252,13 @@ def _is_earlier_output(path: Path, expected: list[tuple[str, object]]) -> bool:
 
 
 def _holds(path: Path, expected: list[tuple[str, object]]) -> bool:
-    """``path`` holds ``expected``: the same names in the same order, the same values."""
+    """``path`` holds ``expected``: the same names, the same values (in any order: v7.3
+    lists its variables alphabetically, whatever order they were written in)."""
     try:
-        back = read_mat_variables(path)
+        back = sorted(read_mat_variables(path), key=lambda pair: pair[0])
     except (ValueError, OSError):     # e.g. changed meanwhile
         return False
+    expected = sorted(expected, key=lambda pair: pair[0])
     return [n for n, _ in back] == [n for n, _ in expected] and all(
         same_mat_value(a, b) for (_, a), (_, b) in zip(back, expected, strict=True))
 
@@ -279,21 +281,37 @@ def _check_replaceable(path: Path, protected: frozenset,
         )
 
 
-def _external_links(path: Path, fmt: str) -> tuple[str, ...]:
+def _external_links(path: Path, fmt: str) -> list[tuple[str, str, str]]:
+    """(name, file, path in it) of every HDF5 external link in a v7.3 file."""
     if fmt != "7.3":
-        return ()
+        return []
     import h5py
 
     found = []
 
     def visit(name: str, link: object) -> None:
         if isinstance(link, h5py.ExternalLink):
-            found.append(f"{name!r} is an HDF5 external link to {link.filename!r} "
-                         f"({link.path!r}): its data stay in that file and were not copied")
+            found.append((name, link.filename, link.path))
 
     with h5py.File(path, "r") as f:
         f.visititems_links(visit)
-    return tuple(found)
+    return found
+
+
+def _link_notes(src: Path, dst: Path, links: list[tuple[str, str, str]]) -> tuple[str, ...]:
+    """The report's notes on ``links``; ValueError if the copy would lose what they reach.
+
+    HDF5 looks for a linked file named by a relative path beside the file that holds the
+    link, so a copy in another folder would point at nothing (MATLAB never writes links).
+    """
+    for name, filename, _ in links:
+        if not os.path.isabs(filename) and dst.parent.resolve() != src.parent.resolve():
+            raise ValueError(f"{src}: {name!r} is an HDF5 external link to {filename!r}, "
+                             f"beside the source; a copy in {dst.parent} would point at "
+                             f"nothing. Repair it in place (--in-place), or copy the linked "
+                             f"data into the file first (h5copy)")
+    return tuple(f"{name!r} is an HDF5 external link to {filename!r} ({target!r}): its data "
+                 f"stay in that file and were not copied" for name, filename, target in links)
 
 
 def _repair_to(src: Path, dst: Path, force: bool, dry_run: bool,
@@ -311,7 +329,7 @@ def _repair_to(src: Path, dst: Path, force: bool, dry_run: bool,
             raise FileExistsError(f"{dst} exists; pass force=True (--force) to replace it")
         _check_replaceable(dst, protected | {file_identity(src)}, expected)
     status = "fixed" if renamed or safe_file_name(src.name) != src.name else "already fine"
-    notes = _external_links(src, fmt)
+    notes = _link_notes(src, dst, _external_links(src, fmt))
     if dry_run:
         return RepairResult(src, dst, status, renamed, dry_run=True, notes=notes)
     if not dst.parent.is_dir():
@@ -443,7 +461,7 @@ def repair_in_place(path: str | os.PathLike, dry_run: bool = False) -> RepairRes
             f"{path} has {st.st_nlink} hard links; an in-place repair would leave the other "
             f"names holding the old file: repair a copy with --out instead"
         )
-    notes = _external_links(path, fmt)
+    notes = _link_notes(path, path, _external_links(path, fmt))
     if dry_run:
         return RepairResult(path, path, "fixed", renamed, dry_run=True, notes=notes)
     original = path.read_bytes()
@@ -485,14 +503,14 @@ def _expand(inputs: Iterable[str | os.PathLike]) -> tuple[list[Path], list[Repai
             files.append(p)
         else:
             failures.append(RepairResult(p, None, "failed", reason="no such file or folder"))
-    unique: list[Path] = []
-    seen: set[Path] = set()
+    # one file named twice (a symbolic link to it, say) is repaired once, under its own
+    # name rather than the link's
+    chosen: dict[Path, Path] = {}
     for f in files:
         r = f.resolve()
-        if r not in seen:
-            seen.add(r)
-            unique.append(f)
-    return unique, failures, any_folder
+        if r not in chosen or (chosen[r].is_symlink() and not f.is_symlink()):
+            chosen[r] = f
+    return list(chosen.values()), failures, any_folder
 
 
 
@@ -565,7 +583,7 @@ def repair_files(inputs: str | os.PathLike | Iterable[str | os.PathLike],
     >>> for name in ["a b.mat", "aB.mat"]:
     ...     scipy.io.savemat(folder / name, {"v": np.ones(2)})
     >>> [r.output.name for r in repair_files([folder], out=folder / "out", progress=False)]
-    ['aB.mat', 'aB_1.mat']
+    ['aB_1.mat', 'aB.mat']
     >>> [r.output.name for r in repair_files([folder], out=folder, force=True, progress=False)]
     ['aB_1.mat', 'aB.mat']
     """

@@ -191,7 +191,8 @@ def plan_outputs(files: Sequence[Path], out_dir: Path) -> list[Path]:
     (written only if it needs no change). Every other file gets
     ``safe_file_name``, with ``_1``, ``_2``, ... suffixes so that no two outputs
     and no output and source in ``out_dir`` have names that a case-insensitive
-    file system would take for the same (:func:`name_key`).
+    file system would take for the same (:func:`name_key`); a file whose name is
+    already safe keeps it, the renamed ones take the suffixes.
 
     Examples
     --------
@@ -199,6 +200,8 @@ def plan_outputs(files: Sequence[Path], out_dir: Path) -> list[Path]:
     >>> d = Path("d")
     >>> [p.name for p in plan_outputs([d / "a b.mat", d / "aB.mat", d / "AB.MAT"], d)]
     ['aB_1.mat', 'aB.mat', 'AB_2.mat']
+    >>> [p.name for p in plan_outputs([d / "a b.mat", d / "aB.mat"], Path("out"))]
+    ['aB_1.mat', 'aB.mat']
     """
     def folder_key(p: Path) -> tuple:
         try:
@@ -214,7 +217,9 @@ def plan_outputs(files: Sequence[Path], out_dir: Path) -> list[Path]:
     ]
     taken = [name_key(f.name)[:-4] for f, here in zip(files, inside, strict=True)
              if here and name_key(f.name).endswith(".mat")]
-    rest = [i for i, t in enumerate(targets) if t is None]
+    # a file already named safely keeps its name; the others take the suffixes
+    rest = sorted((i for i, t in enumerate(targets) if t is None),
+                  key=lambda i: safe_file_name(files[i].name) != files[i].name)
     stems = unique_names([safe_file_name(files[i].name)[:-4] for i in rest], taken=taken,
                          casefold=True)
     for i, stem in zip(rest, stems, strict=True):
