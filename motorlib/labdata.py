@@ -280,10 +280,16 @@ def load_experiment(
     variables = read_mat_variables(p)
     times = [(n, v) for n, v in variables
              if n.lower() in _TIME_NAMES and _as_vector(v) is not None]
+    if isinstance(variable, Mapping):
+        return _vectors_experiment(p, fmt, variables, variable, dt)
     if len(times) > 1:
+        # the same name twice: matfix renames one; two names: the caller picks
+        fix = ("repair a copy with python -m motorlib.matfix (it keeps each under its own "
+               "name)" if len({n for n, _ in times}) < len(times) else
+               "save a copy with only one of them (both are valid names, so matfix leaves "
+               "them as they are), or name each vector: variable={'time': ..., ...}")
         raise ValueError(f"{p}: {len(times)} time vectors "
-                         f"({', '.join(repr(n) for n, _ in times)}); expected one: repair a "
-                         "copy with python -m motorlib.matfix, or keep one")
+                         f"({', '.join(repr(n) for n, _ in times)}); expected one: {fix}")
     time_var = times[0] if times else None
     candidates = [
         (n, v)
@@ -291,8 +297,6 @@ def load_experiment(
         if _numeric(v) and (_as_table(v) is not None or signals_of(v) is not None)
         and (time_var is None or n != time_var[0])
     ]
-    if isinstance(variable, Mapping):
-        return _vectors_experiment(p, fmt, variables, variable, dt)
     if variable is not None:
         chosen = [(n, v) for n, v in variables if n == variable]
         if not chosen:
@@ -550,9 +554,11 @@ def load_lab_data(path: str | os.PathLike) -> LabData:
     by_name: dict[str, tuple[str, Any]] = {}
     for n, v in variables:
         if n.lower() in by_name and n.lower() in ("time", "motor", "model", "voltage"):
+            fix = ("repair a copy with python -m motorlib.matfix, which keeps each under its "
+                   "own name" if n == by_name[n.lower()][0] else "save a copy without one "
+                   "of them: both are valid names, so matfix leaves them as they are")
             raise ValueError(f"{p}: two variables {by_name[n.lower()][0]!r} and {n!r} name the "
-                             f"{n.lower()}; expected one (repair a copy with python -m "
-                             "motorlib.matfix, which keeps each under its own name)")
+                             f"{n.lower()}; expected one ({fix})")
         by_name.setdefault(n.lower(), (n, v))
     found: dict[str, np.ndarray | None] = {}
     for key, required in (("time", True), ("motor", True), ("model", False),

@@ -444,15 +444,26 @@ def test_two_variables_for_one_role_are_refused_not_one_picked(tmp_path):
     t = np.arange(0, 1, 0.01)
     lab = ml.labdata.write_mat_raw_names(tmp_path / "LabData.mat", [
         ("Time", t), ("Motor", np.ones(100)), ("MOTOR", np.zeros(100))])
-    with pytest.raises(ValueError, match="two variables 'Motor' and 'MOTOR' name the motor"):
+    with pytest.raises(ValueError, match="two variables 'Motor' and 'MOTOR' name the motor"
+                       r".*both are valid names, so matfix leaves them"):
         ml.load_lab_data(lab)
+    twice = ml.labdata.write_mat_raw_names(tmp_path / "twice.mat", [
+        ("Time", t), ("Motor", np.ones(100)), ("Motor", np.zeros(100))])
+    with pytest.raises(ValueError, match="repair a copy with python -m motorlib.matfix"):
+        ml.load_lab_data(twice)
     k = np.arange(300)
     run = ml.labdata.write_mat_raw_names(tmp_path / "run.mat", [
         ("t", 0.01 * k), ("run_Value", np.column_stack([np.clip((k - 50) / 30, 0, 1),
                                                         np.where(k < 50, 0.0, 1.0)])),
         ("T", 0.02 * k)])
-    with pytest.raises(ValueError, match=r"2 time vectors \('t', 'T'\)"):
+    with pytest.raises(ValueError, match=r"2 time vectors \('t', 'T'\); expected one: save a "
+                       r"copy with only one of them \(both are valid names"):
         ml.load_experiment(run)
+    vectors = ml.labdata.write_mat_raw_names(tmp_path / "vectors.mat", [
+        ("t", 0.01 * k), ("T", 0.02 * k), ("r", np.where(k < 50, 0.0, 1.0)),
+        ("y", np.clip((k - 50) / 30, 0, 1))])
+    exp = ml.load_experiment(vectors, variable={"time": "T", "reference": "r", "position": "y"})
+    assert exp.dt == pytest.approx(0.02)
 
 
 @pytest.mark.parametrize("path", [None, 3, ["a.mat"], ""])
