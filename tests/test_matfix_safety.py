@@ -462,3 +462,15 @@ def test_a_link_to_a_file_does_not_hide_the_file(tmp_path):
     assert (r.status, r.source) == ("fixed", src)
     [r] = ml.repair_files([tmp_path / "a.mat", src], out=tmp_path / "out", progress=False)
     assert r.output.name == "b.mat"
+
+
+def test_repair_mat_writes_a_mat_file_or_into_a_folder_that_exists(tmp_path):
+    src = ml.labdata.write_mat_raw_names(tmp_path / "a b.mat", {"a b": RUN})
+    with pytest.raises(ValueError, match="dst must be a .mat file or a folder that exists, "
+                       "got '.*fixed/'"):
+        ml.repair_mat(src, str(tmp_path / "fixed") + "/")
+    with pytest.raises(ValueError, match="dst must be a .mat file or a folder that exists"):
+        ml.repair_mat(src, tmp_path / "notes.txt")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a b.mat"]
+    (tmp_path / "fixed").mkdir()
+    assert ml.repair_mat(src, str(tmp_path / "fixed") + "/").output == tmp_path / "fixed/aB.mat"

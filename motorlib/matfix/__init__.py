@@ -299,11 +299,8 @@ def _external_links(path: Path, fmt: str) -> list[tuple[str, str, str]]:
 
 
 def _link_notes(src: Path, dst: Path, links: list[tuple[str, str, str]]) -> tuple[str, ...]:
-    """The report's notes on ``links``; ValueError if the copy would lose what they reach.
-
-    HDF5 looks for a linked file named by a relative path beside the file that holds the
-    link, so a copy in another folder would point at nothing (MATLAB never writes links).
-    """
+    """The report's notes on ``links``; ValueError if a copy would lose what they reach
+    (HDF5 looks for a file named by a relative path beside the file holding the link)."""
     for name, filename, _ in links:
         if not os.path.isabs(filename) and dst.parent.resolve() != src.parent.resolve():
             raise ValueError(f"{src}: {name!r} is an HDF5 external link to {filename!r}, "
@@ -412,9 +409,13 @@ def repair_mat(src: str | os.PathLike, dst: str | os.PathLike, force: bool = Fal
     >>> repair_mat(folder / "ok.mat", folder / "copy.mat", force=True).status
     'already fine'
     """
+    folder = os.fspath(dst).endswith(("/", os.sep))       # Path() drops the slash
     src, dst = existing_file(Path(src)), Path(dst)
     if dst.is_dir():
         dst = dst / safe_file_name(src.name)
+    elif folder or dst.suffix.lower() != ".mat":     # MATLAB loads only .mat files by name
+        raise ValueError(f"dst must be a .mat file or a folder that exists, got "
+                         f"{os.fspath(dst) + '/' * folder!r}")
     return _repair_to(src, dst, force, dry_run, frozenset())
 
 
