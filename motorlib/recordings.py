@@ -36,6 +36,7 @@ Examples
 
 from __future__ import annotations
 
+import csv
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -329,7 +330,9 @@ def read_text_table(path: Path) -> tuple[list[str] | None, np.ndarray]:
     """Column names (None without a header) and the N x m numbers of a CSV/TXT file.
 
     The delimiter is a comma, semicolon, tab or white space (the first one the
-    first line holds); a header is a first line with any non-numeric field.
+    first line holds); a header is a first line with any non-numeric field. Lines
+    starting with ``#`` or ``%`` are comments; fields may be quoted (``"Time, s"``), and
+    a delimiter ending every line (an empty last column) is dropped.
 
     Raises
     ------
@@ -350,13 +353,20 @@ def read_text_table(path: Path) -> tuple[list[str] | None, np.ndarray]:
         text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as err:
         raise ValueError(f"{path}: not a text table (not UTF-8 text: {err})") from None
-    lines = [(n, line) for n, line in enumerate(text.splitlines(), 1) if line.strip()]
+    lines = [(n, line) for n, line in enumerate(text.splitlines(), 1)
+             if line.strip() and not line.lstrip().startswith(("#", "%"))]
     if not lines:
         raise ValueError(f"{path}: empty file, expected a table of numbers")
     delimiter = _delimiter(lines[0][1])
+    trailing = delimiter is not None and all(line.rstrip().endswith(delimiter)
+                                             for _, line in lines)
 
     def fields(line: str) -> list[str]:
-        return [f.strip().strip('"') for f in line.split(delimiter)]
+        line = line.strip()
+        if delimiter is None:
+            return line.split()
+        row = next(csv.reader([line[:-1] if trailing else line], delimiter=delimiter))
+        return [f.strip() for f in row]
 
     first = fields(lines[0][1])
     names = None if all(_is_number(f) for f in first) else first
@@ -368,7 +378,11 @@ def read_text_table(path: Path) -> tuple[list[str] | None, np.ndarray]:
     for k, (n, line) in enumerate(rows):
         values = fields(line)
         if len(values) != width:
-            raise ValueError(f"{path}, line {n}: {len(values)} fields, expected {width}")
+            spaced = (" (a header name with a space in it, in a file separated by spaces? "
+                      "separate the columns with commas)" if k == 0 and names is not None
+                      and delimiter is None else "")
+            raise ValueError(f"{path}, line {n}: {len(values)} fields, expected {width} as "
+                             f"{'in the header' if names is not None else 'on line 1'}{spaced}")
         try:
             data[k] = [float(v) for v in values]
         except ValueError:

@@ -338,3 +338,18 @@ def test_a_nan_in_a_table_names_its_column_and_row(tmp_path):
     path.write_text("t,r,y\n0.0,1.0,0.5\n0.01,1.0,nan\n0.02,1.0,0.7\n")
     with pytest.raises(ValueError, match=r"gap\.csv: column 'y' holds nan in data row 2"):
         ml.load_experiment(path)
+
+
+def test_common_text_exports_read_or_say_why(tmp_path):
+    # what spreadsheets and loggers write: quoted names, a comment line, an empty last column
+    good = {"quoted.csv": '"Time, s","Reference","Position"\n0,1,0\n0.01,1,0.5\n',
+            "comment.csv": "# logged by the rig\nt,r,y\n0,1,0\n0.01,1,0.5\n",
+            "trailing.csv": "t,r,y,\n0,1,0,\n0.01,1,0.5,\n"}
+    for name, text in good.items():
+        (tmp_path / name).write_text(text)
+        names, data = ml.recordings.read_text_table(tmp_path / name)
+        assert len(names) == 3 and data.tolist() == [[0, 1, 0], [0.01, 1, 0.5]], name
+    (tmp_path / "spaced.txt").write_text("Time (s) Reference Position\n0 1 0\n0.01 1 0.5\n")
+    with pytest.raises(ValueError, match=r"line 2: 3 fields, expected 4 as in the header \(a "
+                                         "header name with a space in it"):
+        ml.recordings.read_text_table(tmp_path / "spaced.txt")
