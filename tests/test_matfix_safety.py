@@ -474,3 +474,27 @@ def test_repair_mat_writes_a_mat_file_or_into_a_folder_that_exists(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a b.mat"]
     (tmp_path / "fixed").mkdir()
     assert ml.repair_mat(src, str(tmp_path / "fixed") + "/").output == tmp_path / "fixed/aB.mat"
+
+
+def test_an_interrupted_run_says_what_it_did(tmp_path, monkeypatch, capsys):
+    # Ctrl-C during the second file: the first one's line is out, then "interrupted", 130
+    for name in ("a b.mat", "c d.mat", "e f.mat"):
+        ml.labdata.write_mat_raw_names(tmp_path / name, {name[:-4]: RUN})
+    before = _snapshot(tmp_path)
+    real = matfix._repair_to
+    calls = []
+
+    def stop_at_the_second(*args, **kwargs):
+        calls.append(args[0])
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(matfix, "_repair_to", stop_at_the_second)
+    assert main([str(tmp_path), "--out", str(tmp_path / "out"), "--no-progress"]) == 130
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 2 and lines[0].startswith("fixed: ") and "a b.mat" in lines[0]
+    assert lines[1] == ("interrupted after 1 files (listed above); the file in progress was "
+                        "not replaced")
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["aB.mat"]
+    assert _snapshot(tmp_path) == before

@@ -57,12 +57,11 @@ fixed: '...1a weights.mat' -> '...x1aWeights.mat' ('1a weights_Value' -> 'x1aWei
 
 from __future__ import annotations
 
-import argparse
 import os
 import shutil
 import stat
 import sys
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -92,6 +91,7 @@ __all__ = [
     "repair_mat",
     "repair_in_place",
     "repair_files",
+    "repairs",
     *naming.__all__,  # the name rules and output plan, re-exported
 ]
 
@@ -101,7 +101,7 @@ def _quote(path: Path | str) -> str:
     return repr(str(path))
 
 
-def _one_line(text: str) -> str:
+def one_line(text: str) -> str:
     """``text`` with every non-printable character (newline, tab, ...) escaped."""
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
@@ -151,7 +151,7 @@ class RepairResult:
         """One line of the report; file names are quoted, so none can add a line."""
         if self.status == "failed":
             reason = self.reason.removeprefix(f"{self.source}: ")  # most reasons name it
-            return _one_line(f"failed: {_quote(self.source)}: {reason}")
+            return one_line(f"failed: {_quote(self.source)}: {reason}")
         status = ("would be fixed" if self.status == "fixed" else self.status) \
             if self.dry_run else self.status
         text = f"{status}: {_quote(self.source)}"
@@ -164,7 +164,7 @@ class RepairResult:
             text += f", {kept} kept as {_quote(self.backup)}"
         for note in self.notes:
             text += f"; note: {note}"
-        return _one_line(text)
+        return one_line(text)
 
 
 def _plan(src: Path) -> tuple[str, list[tuple[str, object]], list[str]]:
@@ -588,6 +588,15 @@ def repair_files(inputs: str | os.PathLike | Iterable[str | os.PathLike],
     >>> [r.output.name for r in repair_files([folder], out=folder, force=True, progress=False)]
     ['aB_1.mat', 'aB.mat']
     """
+    return list(repairs(inputs, out, in_place, dry_run, force, progress))
+
+
+def repairs(inputs: str | os.PathLike | Iterable[str | os.PathLike],
+            out: str | os.PathLike | None = None, in_place: bool = False,
+            dry_run: bool = False, force: bool = False,
+            progress: bool | None = None) -> Iterator[RepairResult]:
+    """:func:`repair_files`, one result at a time, each as soon as its file is done (the
+    command line prints them so). Bad arguments raise ValueError before any file is read."""
     from tqdm.auto import tqdm
 
     for flag, value in (("in_place", in_place), ("dry_run", dry_run), ("force", force)):
@@ -613,87 +622,20 @@ def repair_files(inputs: str | os.PathLike | Iterable[str | os.PathLike],
         targets = list(plan_outputs(files, _out_folder(out, dry_run)))
         protected = frozenset(file_identity(f) for f in files if f.exists())
     show = any_folder if progress is None else progress
+    yield from results
     for f, target in tqdm(list(zip(files, targets, strict=True)), desc="repairing .mat files",
                           unit="file", disable=not show, file=sys.stderr):
         try:
             if in_place:
-                results.append(repair_in_place(f, dry_run=dry_run))
+                yield repair_in_place(f, dry_run=dry_run)
             else:
-                results.append(_repair_to(existing_file(f), target, force, dry_run, protected))
+                yield _repair_to(existing_file(f), target, force, dry_run, protected)
         except (ValueError, OSError) as err:
-            results.append(RepairResult(f, target, "failed", reason=str(err)))
-    return results
-
-
-_RULES = """\
-what is never overwritten, whatever the flags:
-  * a source: sources are only read (except with --in-place); no output is
-    ever written onto a file of this run, also not through another name: a
-    name differing only in case or Unicode form (as case-insensitive file
-    systems see it), a hard link or a symbolic link;
-  * a file that is not an earlier matfix output: --force replaces an existing
-    output only when it is a regular file (not a link), is no source of this
-    run, holds only names MATLAB can load and its header text says
-    'motorlib.matfix output' (every v5/v7.3 file written with --out does; v4
-    files have no header, so a v4 file is replaced only when it already holds
-    exactly what is written now);
-  * an earlier output with other data: --force first copies it to NAME.bak
-    (one holding just what is written now is replaced without a copy);
-  * a backup: --in-place keeps NAME.bak (NAME.1.bak, ... if taken), and no
-    backup is ever replaced.
---in-place refuses symbolic links (repair the file they point to) and files
-with several hard links (their other names would keep the old file).
-Outputs keep their source's permissions. If another program writes an output
-while matfix does, one of them wins and matfix reports the conflict.
-Crafted files (deep nesting, decompression bombs, huge declared sizes) fail
-with a reason; the batch goes on. Exit status: 0 if no file failed, 1 if one
-did, 2 for bad arguments (e.g. an --out that cannot be created).
-"""
+            yield RepairResult(f, target, "failed", reason=str(err))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """The command line; returns the exit status (1 if any file failed).
+    """``python -m motorlib.matfix`` (:func:`motorlib.matfix.cli.main`): the exit status."""
+    from .cli import main as command_line
 
-    Examples
-    --------
-    >>> import numpy as np, tempfile, pathlib
-    >>> from motorlib.matfile import write_mat_raw_names
-    >>> folder = pathlib.Path(tempfile.mkdtemp())
-    >>> _ = write_mat_raw_names(folder / "2a weights A10.mat",
-    ...                         {"2a weights A10_Value": np.zeros((5, 2))})
-    >>> main([str(folder), "--out", str(folder / "fixed"), "--dry-run", "--no-progress"])
-    would be fixed: '...2a weights A10.mat' -> '...x2aWeightsA10.mat' \
-('2a weights A10_Value' -> 'x2aWeightsA10_Value')
-    dry run: 1 fixed, 0 already fine, 0 failed
-    0
-    """
-    parser = argparse.ArgumentParser(
-        prog="python -m motorlib.matfix",
-        description="Rename variables MATLAB cannot load (and give files safe names), "
-        "verifying every output against its source. Sources are never modified, "
-        "except with --in-place (which keeps a .bak copy).",
-        epilog=_RULES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument("paths", nargs="+", metavar="FILES_OR_FOLDERS")
-    where = parser.add_mutually_exclusive_group(required=True)
-    where.add_argument("--out", metavar="DIR", help="write repaired copies into DIR")
-    where.add_argument("--in-place", action="store_true",
-                       help="replace each source after verifying; keep NAME.bak")
-    parser.add_argument("--dry-run", action="store_true", help="list changes, write nothing")
-    parser.add_argument("--force", action="store_true",
-                        help="replace earlier outputs of matfix (nothing else; see below)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    args = parser.parse_args(argv)
-    try:
-        results = repair_files(args.paths, out=args.out, in_place=args.in_place,
-                               dry_run=args.dry_run, force=args.force,
-                               progress=False if args.no_progress else None)
-    except ValueError as err:
-        parser.error(_one_line(str(err)))
-    for r in results:
-        print(r.line())
-    counts = {s: sum(r.status == s for r in results) for s in ("fixed", "already fine", "failed")}
-    print(f"{'dry run: ' if args.dry_run else ''}{counts['fixed']} fixed, "
-          f"{counts['already fine']} already fine, {counts['failed']} failed")
-    return 1 if counts["failed"] else 0
+    return command_line(argv)
