@@ -262,6 +262,7 @@ def test_a_check_cell_stopped_after_a_forged_record_fails(graded):
                 "kernel): its checks count as FAIL") in row["notes"]
     assert liam["status"] == "error: KeyboardInterrupt (cell 4)"     # hidden, still told
     assert max_["status"].startswith("error: DeadKernelError")
+    assert "--existing" not in max_["status"] and "kernel.json" not in max_["status"]
 
 
 def test_a_notebook_not_from_the_workbook_is_refused(graded):

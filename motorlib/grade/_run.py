@@ -89,7 +89,11 @@ class _Drain(threading.Thread):
                 self.kept += chunk[:RAW_LIMIT - len(self.kept)]
 
     def last_line(self) -> str:
+        """The last line the kernel wrote after its start-up banner (which ends with
+        ``--existing <connection file>``: a path of the grader's, and no news)."""
         lines = self.kept.decode("utf-8", "replace").strip().splitlines()
+        banner = max((i for i, line in enumerate(lines) if "--existing" in line), default=-1)
+        lines = [line for line in lines[banner + 1:] if line.strip()]
         return lines[-1][:160] if lines else ""
 
 
