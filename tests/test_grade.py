@@ -662,6 +662,9 @@ def test_hostile_files(tmp_path):
     nbformat.write(stored([check_output(ml.check.close_to("x", 2.0, 2.0))]), inside)
     (subs / "twin.ipynb").symlink_to(inside)          # a link that stays inside is read
     (subs / "loop.ipynb").symlink_to(subs / "loop.ipynb")
+    (subs / "ana").mkdir()
+    nbformat.write(stored([]), subs / "ana" / "exercise.ipynb")
+    (subs / "ana-link").symlink_to(subs / "ana", target_is_directory=True)
     # one student's notebook twice (a file and a folder): that row says so, the rest go on
     nbformat.write(stored([]), subs / "pat.ipynb")
     (subs / "pat").mkdir()
@@ -685,6 +688,8 @@ def test_hostile_files(tmp_path):
     assert rows["deep"]["status"] == "not a notebook: JSON nested too deeply"
     assert rows["ok"]["x"] == rows["twin"]["x"] == rows["bom"]["x"] == "PASS"
     assert rows["loop"]["status"] == "refused: a symbolic link that leads nowhere (a loop)"
+    assert rows["ana-link"]["status"] == "refused: a symbolic link to a folder"
+    assert rows["ana"]["status"] == "ok"
     assert rows["pat"]["status"] == ("refused: 'pat.ipynb', 'pat/pat.ipynb' are all this "
                                      "student's notebook 'pat'; keep one of them")
     for name, version in versions.items():

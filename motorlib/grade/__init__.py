@@ -159,7 +159,12 @@ def find_submissions(paths: Iterable[str | os.PathLike]) -> list[Submission]:
             for folder in sorted(item.iterdir()):   # a student folder without a notebook
                 if folder.is_dir() and folder.name not in students | {".ipynb_checkpoints"} \
                         and not folder.name.startswith("."):
-                    found.append(Submission(folder.name, folder, item, ""))
+                    # a link to a folder here is not searched: the folder itself is
+                    # (one to a folder elsewhere is refused as such when graded)
+                    target = resolved(folder)
+                    linked = "refused: a symbolic link to a folder" if folder.is_symlink() and (
+                        target is not None and item.resolve() in target.parents) else ""
+                    found.append(Submission(folder.name, folder, item, "", refused=linked))
         elif item.exists() or item.is_symlink():
             files.append(item)
         else:
