@@ -260,8 +260,22 @@ def _nbgrader(course: Path, *args: str) -> subprocess.CompletedProcess:
     return done
 
 
-def _submit(course: Path, student: str, assignment: str, answered: bool) -> None:
+# an answer cell that makes every check a function returning None: nothing raises, so
+# nbgrader, which scores a test cell by whether it raises, would give full points
+NO_CHECKS = ("import motorlib.check as _c\n"
+             "for _n in dir(_c):\n"
+             "    if not _n.startswith('_') and callable(getattr(_c, _n)) and "
+             "not isinstance(getattr(_c, _n), type):\n"
+             "        setattr(_c, _n, lambda *a, **k: None)")
+
+
+def _submit(course: Path, student: str, assignment: str, answered: bool,
+            tamper: bool = False) -> None:
     nb = nbformat.read(course / "release" / assignment / f"{assignment}.ipynb", as_version=4)
+    if tamper:
+        first = next(c for c in nb.cells if c.metadata.get("nbgrader", {}).get("solution")
+                     and c.cell_type == "code")
+        first.source = f"{first.source.rstrip()}\n{NO_CHECKS}"
     if answered:
         sol = instructor.load_solutions(assignment)
         for cell in nb.cells:
@@ -283,6 +297,7 @@ def graded(tmp_path_factory):
     for path in NOTEBOOKS:
         _submit(course, "solved", path.stem, answered=True)
         _submit(course, "blank", path.stem, answered=False)
+    _submit(course, "tamperer", NOTEBOOKS[0].stem, answered=False, tamper=True)
     _nbgrader(course, "autograde", "*", "--create")
     _nbgrader(course, "export", "--to", "grades.csv")
     with open(course / "grades.csv", newline="") as f:
@@ -330,3 +345,13 @@ def test_an_unanswered_submission_gets_zero_points_and_every_check_says_todo(gra
         errors = [o for c in nb.cells for o in c.get("outputs", []) if o["output_type"] == "error"]
         assert {e["ename"] for e in errors} == {"CheckFailed"}, path.name
         assert float(rows[("blank", path.stem)]["score"]) == 0.0, path.name
+
+
+def test_checks_replaced_by_an_answer_cell_earn_nothing(graded):
+    # each test cell imports motorlib.check afresh before it runs the check
+    course, rows = graded
+    path = NOTEBOOKS[0]
+    nb = nbformat.read(course / "autograded" / "tamperer" / path.stem / path.name,
+                       as_version=4)
+    assert set(sum(solutions.check_statuses(nb).values(), [])) == {"TODO"}
+    assert float(rows[("tamperer", path.stem)]["score"]) == 0.0

@@ -63,6 +63,17 @@ def _meta(grade_id: str, *, solution: bool = False, grade: bool = False, locked:
     return meta
 
 
+#: What each nbgrader test cell runs first: motorlib.check as shipped, imported afresh (an
+#: answer cell may have replaced its functions, with ones that return None and so never
+#: raise, say), then strict mode, in which a check that does not pass raises.
+_FRESH_CHECKS = (
+    "import importlib as _importlib, sys as _sys   # nbgrader: the checks as shipped, afresh\n"
+    "for _name in [n for n in _sys.modules if n.split('.')[:2] == ['motorlib', 'check']]:\n"
+    "    del _sys.modules[_name]\n"
+    '{module} = _importlib.import_module("motorlib.check")\n'
+    "{module}.strict()   # nbgrader: a check that does not pass raises\n")
+
+
 def source_notebook(nb, solutions):
     """The nbgrader source version of a workbook notebook (a new notebook).
 
@@ -80,7 +91,10 @@ def source_notebook(nb, solutions):
     ### BEGIN SOLUTION
     x = 2.0
     ### END SOLUTION
-    >>> print(src.cells[1].source)
+    >>> print(src.cells[1].source)  # doctest: +ELLIPSIS
+    import importlib as _importlib, sys as _sys   # nbgrader: the checks as shipped, afresh
+    ...
+    ml.check = _importlib.import_module("motorlib.check")
     ml.check.strict()   # nbgrader: a check that does not pass raises
     ml.check.close_to('x', x, 2.0);
     >>> {k: src.cells[1].metadata.nbgrader[k] for k in ("grade", "locked", "points")}
@@ -104,8 +118,8 @@ def source_notebook(nb, solutions):
                            f"{solutions.answers[cell.id].strip()}\n### END SOLUTION")
             cell.metadata["nbgrader"] = _meta(f"answer-{cell.id}", solution=True)
         elif cell.id in checks:
-            cell.source = (f"{check_module_expression(cell.source)}.strict()   # nbgrader: "
-                           f"a check that does not pass raises\n{cell.source}")
+            cell.source = (_FRESH_CHECKS.format(module=check_module_expression(cell.source))
+                           + cell.source)
             cell.metadata["nbgrader"] = _meta(f"check-{cell.id}", grade=True, locked=True,
                                               points=solutions.points.get(cell.id, 1))
         else:
