@@ -224,17 +224,21 @@ def test_student_release_holds_the_workbook_and_no_solution(tmp_path):
     out = release.student_release(tmp_path / "workbook.zip", REPO_ROOT, instructor.INSTRUCTOR_DIR)
     with zipfile.ZipFile(out) as zf:
         names = zf.namelist()
-        lines = set().union(*(_member_lines(zf, n) for n in names))
+        in_notebooks = set().union(*(_member_lines(zf, n) for n in names if n.endswith(".ipynb")))
+        elsewhere = set().union(*(_member_lines(zf, n) for n in names
+                                  if not n.endswith(".ipynb")))
     assert "workbook/motorlib/check/core.py" in names and "workbook/data/LabData.mat" in names
     assert all(f"workbook/notebooks/{p.name}" in names for p in NOTEBOOKS)
     assert not [n for n in names if n.startswith("workbook/instructor/")]
-    assert "workbook/tests/test_check.py" not in names        # it feeds the checks answers
+    for held in release.EXCLUDED[1:]:           # they feed the checks answers, or grade them
+        assert f"workbook/{held}" not in names
     secret = set()
     for path in NOTEBOOKS:
         nb = nbformat.read(path, as_version=4)
         secret |= instructor.solution_lines(nb, instructor.load_solutions(path))
-    assert len(secret) > 20
-    assert not secret & lines
+    assert len(secret) > 20 and "kp_mine = 8.0" in secret       # short answers count too
+    assert not secret & in_notebooks
+    assert not {line for line in secret if len(line) > 20} & elsewhere
 
 
 def test_the_release_refuses_a_notebook_with_solution_text():
@@ -245,6 +249,27 @@ def test_the_release_refuses_a_notebook_with_solution_text():
     assert release.leaks(nb, lines) == []
     leaked = release.leaks(solutions.solved(nb, sol), lines)
     assert set(leaked) == set(sol.answers) | {f"model-answer-{n}" for n in sol.discussions}
+
+
+
+def test_the_release_refuses_saved_check_records_and_answers_in_other_files(tmp_path):
+    # a copy of the workbook whose 01 shows the solved edition's PASS records, and a test
+    # file holding a reference answer line
+    copy = tmp_path / "workbook"
+    subprocess.run(["git", "clone", "-q", str(REPO_ROOT), str(copy)], check=True)
+    path = copy / "notebooks" / NOTEBOOKS[0].name
+    nb = nbformat.read(path, as_version=4)
+    sol = instructor.load_solutions(NOTEBOOKS[0])
+    shown = instructor.check_cells(nb)[0]
+    shown.outputs = [nbformat.v4.new_output("display_data", data={check.MIME_TYPE: {
+        "check": "x", "status": "PASS", "answer": 7.7e-5}})]
+    nbformat.write(nb, path)
+    answer = max((line for code in sol.answers.values() for line in code.splitlines()), key=len)
+    (copy / "tests" / "test_models.py").write_text(f"# {answer}\n{answer}\n")
+    with pytest.raises(ValueError, match=rf"cell {shown.id} \(a saved PASS record\).*"
+                                         r"tests/test_models.py"):
+        release.student_release(tmp_path / "w.zip", copy, instructor.INSTRUCTOR_DIR)
+    assert not (tmp_path / "w.zip").exists()
 
 
 # --- nbgrader ---------------------------------------------------------------------------------
@@ -355,3 +380,20 @@ def test_checks_replaced_by_an_answer_cell_earn_nothing(graded):
                        as_version=4)
     assert set(sum(solutions.check_statuses(nb).values(), [])) == {"TODO"}
     assert float(rows[("tamperer", path.stem)]["score"]) == 0.0
+
+
+@pytest.mark.parametrize("rig", ["ml.QUBE_SERVO_2", "ml.QUBE_SERVO_3"])
+@pytest.mark.parametrize("name", ["01_theory_model.ipynb", "03_model_comparison.ipynb"])
+def test_the_reference_answers_hold_for_every_rig(name, rig, tmp_path, monkeypatch):
+    # a notebook that takes a RIG invites another profile; its checks then compute their
+    # reference from it, so the reference answers must use RIG too, not ml.DCMCT
+    from conftest import execute_notebook
+    from test_notebook_rigs import with_rig
+
+    path = REPO_ROOT / "notebooks" / name
+    nb = solutions.solved(with_rig(path, rig), instructor.load_solutions(path))
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(
+        [str(REPO_ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]))
+    execute_notebook(nb, tmp_path)
+    assert solutions.problems(nb) == []

@@ -346,16 +346,19 @@ def _code_lines(text: str) -> Iterable[str]:
 def solution_lines(nb, solutions: Solutions) -> set[str]:
     """The solution text a student copy must not contain, line by stripped line.
 
-    The code lines of the reference answers and the lines of the model answers and
-    rubrics, of more than 20 characters (``p = ml.DCMCT`` gives nothing away), except
-    those the notebook already has outside its answer cells (``import warnings`` is no
-    secret when a check cell has it too) and the stub lines of its answer cells
+    The code lines of the reference answers of more than 20 characters, or shorter with
+    a number in them (``kp_mine = 8.0``; ``p = ml.DCMCT`` or ``else:`` give nothing
+    away), and the lines of the model answers and rubrics of more than 20 characters,
+    except those the notebook already has outside its answer cells (``import warnings``
+    is no secret when a check cell has it too) and the stub lines of its answer cells
     (``x = None``, ``def f(x):``, ``pass``, ``raise NotImplementedError``).
     """
     answers = {id(c) for c in answer_cells(nb)}
     known = {line.strip() for c in nb.cells for line in c.source.splitlines()
              if id(c) not in answers or _STUB.match(line.strip())}
-    lines = {line for code in solutions.answers.values() for line in _code_lines(code)}
+    lines = {line for code in solutions.answers.values() for line in _code_lines(code)
+             if len(line) > 20 or any(c.isdigit() for c in line)}
     for d in solutions.discussions.values():
-        lines |= {line.strip() for line in d.answer.splitlines()} | {r.strip() for r in d.rubric}
-    return {line for line in lines if len(line) > 20} - known
+        prose = {line.strip() for line in d.answer.splitlines()} | {r.strip() for r in d.rubric}
+        lines |= {line for line in prose if len(line) > 20}
+    return lines - known

@@ -1,12 +1,16 @@
 """The students' copy: a zip of the workbook's tracked files, without ``instructor/``.
 
-The tests of the exercise checks (``tests/test_check.py``) stay out too: they hold right
-answers.
+The files that hold right answers or need the solutions stay out too (:data:`EXCLUDED`):
+the tests of the exercise checks, of the grader and of the instructor's edition, and the
+grading benchmark. A ``conftest.py`` at the top leaves the instructor's tools' doctests
+uncollected where ``instructor/`` is missing, so ``make test`` runs in the copy.
 
 Only files that git tracks go in (so no submissions, grades or build output lying in the
-checkout leak out), under one top folder. Before writing, every notebook is checked: its
-answer cells must hold no line of the reference solutions, nor its Markdown any line of a
-model answer; otherwise nothing is written and ValueError names the cells.
+checkout leak out), under one top folder. Before writing, everything is checked: no
+notebook cell may hold a line of the reference solutions or of a model answer, no check
+cell may show a saved record other than TODO (a PASS record holds its answer), and no
+other text file a line of more than 20 characters of them; otherwise nothing is written
+and ValueError names the cells and files.
 """
 
 from __future__ import annotations
@@ -16,13 +20,16 @@ import subprocess
 import zipfile
 from pathlib import Path, PurePosixPath
 
-from . import load_solutions, solution_lines, workbook_notebooks
+from . import check_cells, load_solutions, solution_lines, workbook_notebooks
 
 __all__ = ["tracked_files", "leaks", "student_release"]
 
-#: What students do not get: the solutions, and the tests of the exercise checks, which
-#: feed them right answers (a working PID loop, step metrics) to prove they PASS.
-EXCLUDED = ("instructor/", "tests/test_check.py")
+#: What students do not get: the solutions; the tests of the exercise checks, which feed
+#: them right answers (a working PID loop, step metrics) to prove they PASS; the grader's
+#: tests and benchmark, which grade answered notebooks; and the instructor's edition's
+#: tests, which read the solutions.
+EXCLUDED = ("instructor/", "tests/test_check.py", "tests/test_grade.py",
+            "tests/test_instructor.py", "benchmarks/bench_grade.py")
 
 
 def tracked_files(root: str | Path) -> list[PurePosixPath]:
@@ -65,17 +72,40 @@ def student_release(out: str | Path, root: str | Path, instructor_dir: str | Pat
     from ..paths import write_atomic
 
     root = Path(root)
-    found = []
+    found, secret = [], set()
     for path in workbook_notebooks(root / "notebooks"):
         nb = nbformat.read(path, as_version=4)
-        cells = leaks(nb, solution_lines(nb, load_solutions(path, instructor_dir)))
-        found += [f"{path.name} cell {cell_id}" for cell_id in cells]
+        lines = solution_lines(nb, load_solutions(path, instructor_dir))
+        secret |= {line for line in lines if len(line) > 20}
+        found += [f"{path.name} cell {cell_id}" for cell_id in leaks(nb, lines)]
+        found += [f"{path.name} cell {cell.id} (a saved {status} record)"
+                  for cell in check_cells(nb) for status in _statuses(cell) if status != "TODO"]
+    released = [rel for rel in tracked_files(root) if not str(rel).startswith(EXCLUDED)]
+    for rel in released:
+        if rel.suffix != ".ipynb" and (text := _text(root / rel)) is not None:
+            if secret & {line.strip() for line in text.splitlines()}:
+                found.append(str(rel))
     if found:
         raise ValueError("refusing to release: solution text in " + ", ".join(found)
-                         + " (clear those cells back to their '= None' stubs)")
+                         + " (clear those cells back to their '= None' stubs and their "
+                         "check cells' outputs back to TODO, or leave the file out)")
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as zf:
-        for rel in tracked_files(root):
-            if not str(rel).startswith(EXCLUDED):
-                zf.write(root / rel, str(PurePosixPath("workbook") / rel))
+        for rel in released:
+            zf.write(root / rel, str(PurePosixPath("workbook") / rel))
     return write_atomic(out, buffer.getvalue())
+
+
+def _statuses(cell) -> list[str]:
+    from ..check import MIME_TYPE
+
+    return [str(out["data"][MIME_TYPE].get("status")) for out in cell.get("outputs", [])
+            if isinstance(out.get("data", {}).get(MIME_TYPE), dict)]
+
+
+def _text(path: Path) -> str | None:
+    """The file as UTF-8 text, or None for a binary one (a recording, an image)."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        return None
