@@ -198,7 +198,9 @@ def test_build_solutions_writes_every_notebook_and_names_a_wrong_reference(tmp_p
     (tmp_path / "sol" / "01_demo.toml").write_text(
         "[answers.a1]\ncode = 'x = 2.5'\n[answers.a2]\ncode = 'y = True'\n"
         "[discussions.3]\nquestion = 'Why is x'\nanswer = 'Because.'\nrubric = ['says why']\n")
-    with pytest.raises(ValueError, match=r"01_demo.ipynb: check cell c1: FAIL$"):
+    # the check's own line names the answer and says how it is off
+    with pytest.raises(ValueError, match=r"01_demo.ipynb: check cell c1: FAIL \(FAIL x: 2.5 is "
+                                         r"too large\..*\)$"):
         solutions.build_solutions([tmp_path / "01_demo.ipynb"], tmp_path / "sol", tmp_path / "out")
     written = nbformat.read(tmp_path / "out" / "01_demo.ipynb", as_version=4)
     assert solutions.check_statuses(written) == {"c1": ["FAIL"], "c2": ["PASS"]}

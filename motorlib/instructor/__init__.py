@@ -108,12 +108,15 @@ class Solutions:
         Question number (as text) -> :class:`Discussion`.
     points : dict
         Check cell id -> points, for the checks not worth the default 1.
+    source : str
+        The file they were read from (``instructor/<name>.toml`` when made in memory).
     """
 
     notebook: str
     answers: dict[str, str] = field(default_factory=dict)
     discussions: dict[str, Discussion] = field(default_factory=dict)
     points: dict[str, float] = field(default_factory=dict)
+    source: str = ""
 
 
 @dataclass(frozen=True)
@@ -243,7 +246,7 @@ def load_solutions(notebook: str | Path, instructor_dir: str | Path = INSTRUCTOR
                                          _points(entry.get("points", 1), where))
     points = {cell_id: _points(value, f"{path.name} [points] {cell_id}")
               for cell_id, value in data.get("points", {}).items()}
-    return Solutions(name, answers, discussions, points)
+    return Solutions(name, answers, discussions, points, str(path))
 
 
 def verify(nb, solutions: Solutions) -> None:
@@ -275,8 +278,9 @@ def verify(nb, solutions: Solutions) -> None:
     problems += [f"[points] {i} is not a check cell" for i in solutions.points
                  if i not in check_ids]
     if problems:
-        raise ValueError(f"instructor/{solutions.notebook}.toml does not match notebook "
-                         f"{solutions.notebook}: " + "; ".join(problems))
+        source = solutions.source or f"instructor/{solutions.notebook}.toml"
+        raise ValueError(f"{source} does not match notebook {solutions.notebook}: "
+                         + "; ".join(problems))
 
 
 def check_points(notebook: str | Path, instructor_dir: str | Path = INSTRUCTOR_DIR) -> dict:

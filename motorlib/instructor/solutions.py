@@ -103,7 +103,13 @@ def problems(nb) -> list[str]:
         if not statuses:
             found.append(f"check cell {cell_id} left no check record")
         elif any(s != "PASS" for s in statuses):
-            found.append(f"check cell {cell_id}: {', '.join(statuses)}")
+            # the check's own line says which answer and why ("TODO tau_e: not answered yet")
+            cell = next(c for c in nb.cells if c.get("id") == cell_id)
+            said = [line for out in cell.get("outputs", []) for line in
+                    "".join(out.get("text") or out.get("data", {}).get("text/plain", ""))
+                    .splitlines() if line and not line.startswith("PASS")]
+            found.append(f"check cell {cell_id}: {', '.join(statuses)}"
+                         + (f" ({said[0][:200]})" if said else ""))
     return found
 
 
