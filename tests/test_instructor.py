@@ -389,9 +389,8 @@ def test_checks_replaced_by_an_answer_cell_earn_nothing(graded):
 def test_the_reference_answers_hold_for_every_rig(name, rig, tmp_path, monkeypatch):
     # a notebook that takes a RIG invites another profile; its checks then compute their
     # reference from it, so the reference answers must use RIG too, not ml.DCMCT
-    from test_notebook_rigs import with_rig
-
     from conftest import execute_notebook
+    from test_notebook_rigs import with_rig
 
     path = REPO_ROOT / "notebooks" / name
     nb = solutions.solved(with_rig(path, rig), instructor.load_solutions(path))
