@@ -20,7 +20,8 @@ import subprocess
 import zipfile
 from pathlib import Path, PurePosixPath
 
-from . import check_cells, load_solutions, solution_lines, workbook_notebooks
+from . import load_solutions, solution_lines, workbook_notebooks
+from .solutions import check_statuses
 
 __all__ = ["tracked_files", "leaks", "student_release"]
 
@@ -78,8 +79,9 @@ def student_release(out: str | Path, root: str | Path, instructor_dir: str | Pat
         lines = solution_lines(nb, load_solutions(path, instructor_dir))
         secret |= {line for line in lines if len(line) > 20}
         found += [f"{path.name} cell {cell_id}" for cell_id in leaks(nb, lines)]
-        found += [f"{path.name} cell {cell.id} (a saved {status} record)"
-                  for cell in check_cells(nb) for status in _statuses(cell) if status != "TODO"]
+        found += [f"{path.name} cell {cell_id} (a saved {status} record)"
+                  for cell_id, statuses in check_statuses(nb).items() for status in statuses
+                  if status != "TODO"]
     released = [rel for rel in tracked_files(root) if not str(rel).startswith(EXCLUDED)]
     for rel in released:
         if rel.suffix != ".ipynb" and (text := _text(root / rel)) is not None:
@@ -94,13 +96,6 @@ def student_release(out: str | Path, root: str | Path, instructor_dir: str | Pat
         for rel in released:
             zf.write(root / rel, str(PurePosixPath("workbook") / rel))
     return write_atomic(out, buffer.getvalue())
-
-
-def _statuses(cell) -> list[str]:
-    from ..check import MIME_TYPE
-
-    return [str(out["data"][MIME_TYPE].get("status")) for out in cell.get("outputs", [])
-            if isinstance(out.get("data", {}).get(MIME_TYPE), dict)]
 
 
 def _text(path: Path) -> str | None:
