@@ -188,8 +188,7 @@ def find_submissions(paths: Iterable[str | os.PathLike]) -> list[Submission]:
             names = ", ".join(sorted(repr(str(s.path.relative_to(s.root))) for s in twins))
             kept.append(replace(sub, refused=f"refused: {names} are all this student's "
                                              f"notebook {sub.notebook!r}; keep one of them"))
-    found = kept
-    return found
+    return kept
 
 
 def _first_error(nb: dict) -> str | None:
