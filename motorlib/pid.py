@@ -26,10 +26,9 @@ import math
 from dataclasses import dataclass, replace
 
 import control
-import numpy as np
 
 from .params import MotorParams
-from .validation import number
+from .validation import number, real
 
 __all__ = ["ANTIWINDUP_MODES", "PID", "DigitalPID", "integrator"]
 
@@ -47,15 +46,6 @@ def integrator() -> control.TransferFunction:
     array([0.+0.j])
     """
     return control.tf([1.0], [1.0, 0.0])
-
-
-def _real(name: str, value: object) -> float:
-    """A real number (infinite allowed; a 0-d array too) as a float, or a ValueError that
-    names it."""
-    kind = np.asarray(value).dtype.kind if not isinstance(value, str | bytes) else "U"
-    if isinstance(value, bool) or np.ndim(value) != 0 or kind not in "iuf":
-        raise ValueError(f"PID: {name} must be a number, got {value!r}")
-    return float(value)
 
 
 @dataclass(frozen=True)
@@ -120,12 +110,12 @@ class PID:
                 raise ValueError(f"PID: {name} must be a setpoint weight from 0 to 1 (1 acts "
                                  f"on the error, 0 on the measurement only), got "
                                  f"{getattr(self, name)!r}")
-        tf = _real("tf", self.tf)
+        tf = real("PID: tf", self.tf)
         if not (math.isfinite(tf) and tf >= 0):
             raise ValueError(f"PID: tf must be a derivative filter time constant >= 0 s, "
                              f"got {tf!r}")
         object.__setattr__(self, "tf", tf)
-        lo, hi = _real("u_min", self.u_min), _real("u_max", self.u_max)
+        lo, hi = real("PID: u_min", self.u_min), real("PID: u_max", self.u_max)
         if math.isnan(lo) or math.isnan(hi) or not lo < hi:
             raise ValueError(f"PID: u_min must be < u_max (V), got u_min={lo!r}, u_max={hi!r}")
         object.__setattr__(self, "u_min", lo)
@@ -136,7 +126,7 @@ class PID:
         for name in ("tt", "ts"):
             value = getattr(self, name)
             if value is not None:
-                value = _real(name, value)
+                value = real(f"PID: {name}", value)
                 if not (math.isfinite(value) and value > 0):
                     raise ValueError(f"PID: {name} must be None or a time > 0 s, got {value!r}")
                 object.__setattr__(self, name, value)

@@ -28,7 +28,7 @@ import numbers
 
 import numpy as np
 
-__all__ = ["UNIFORM_TOLERANCE", "number", "positive", "finite_array", "floats", "vector",
+__all__ = ["UNIFORM_TOLERANCE", "real", "number", "positive", "finite_array", "floats", "vector",
            "sample_time"]
 
 #: How far (in sample steps) a time may sit off the uniform grid from ``t[0]`` to
@@ -36,6 +36,23 @@ __all__ = ["UNIFORM_TOLERANCE", "number", "positive", "finite_array", "floats", 
 #: in single precision (QETii exports), tight enough that holding a value per
 #: sample is what the data did.
 UNIFORM_TOLERANCE = 1e-3
+
+
+def real(name: str, value: object) -> float:
+    """A real number as a float: a Python or numpy number, or a 0-d array of one (not a
+    bool, not text); infinite allowed. ValueError that names it otherwise.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> real("u_max", np.array(15)), real("u_min", -float("inf"))
+    (15.0, -inf)
+    """
+    ok = (isinstance(value, numbers.Real) and not isinstance(value, bool)) or (
+        isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf")
+    if not ok:
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    return float(value)
 
 
 def number(name: str, value: object, minimum: float | None = None,
@@ -51,9 +68,7 @@ def number(name: str, value: object, minimum: float | None = None,
     ...
     ValueError: frequency must be a finite number > 0, got 0.0
     """
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    value = float(value)
+    value = real(name, value)
     ok = math.isfinite(value)
     if ok and minimum is not None:
         ok = value > minimum if strict else value >= minimum

@@ -68,3 +68,13 @@ def test_a_digital_back_calculation_with_tt_of_one_sample_settles(model2):
     res = ml.simulate(model2, ml.PID(kp=1.0, ki=1.0, antiwindup="backcalc", tt=1e-3, ts=1e-3),
                       t, 100 * ml.step(t))
     assert res.finite and res.y[-1] == pytest.approx(100.0, rel=0.05)
+
+
+def test_numbers_of_every_kind_are_numbers_alike():
+    # a gain read from an array (a fit, a slider's value) is a numpy scalar or a 0-d array
+    for kind in (np.float64, np.float32, np.int64, np.array):
+        c = ml.PID(kp=kind(5), ki=kind(1), kd=kind(0), tf=kind(0), u_max=kind(15))
+        assert (c.kp, c.ki, c.u_max) == (5.0, 1.0, 15.0), kind
+    for bad in (True, "5", np.array([5.0]), None):
+        with pytest.raises(ValueError, match="PID: kp must be a number"):
+            ml.PID(kp=bad)
