@@ -13,10 +13,12 @@ import copy
 import csv
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import nbformat
@@ -1091,3 +1093,67 @@ def test_a_kernel_stopped_at_its_memory_limit_says_so(tmp_path):
     assert result.status.startswith("error: RuntimeError: workers ended with")
     assert [n for n in result.notes if "memory limit" in n][0].startswith(
         "the kernel's processes reached the memory limit (2 GiB in all): "), result.notes
+
+
+def ended(pid: int, wait: float = 30.0) -> bool:
+    """Whether process ``pid`` has ended (or is a zombie: killed, not yet reaped by init),
+    within ``wait`` s: a killed process that is no child of ours is reaped by another."""
+    deadline = time.monotonic() + wait
+    while True:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (FileNotFoundError, ProcessLookupError):
+            return True
+        if state == "Z" or time.monotonic() > deadline:
+            return state == "Z"
+        time.sleep(0.1)
+
+
+@pytest.mark.parametrize("signum, status, word", [(signal.SIGINT, 130, "interrupted"),
+                                                  (signal.SIGTERM, 143, "terminated")])
+def test_ctrl_c_or_sigterm_stops_every_kernel_and_writes_nothing(tmp_path, signum, status, word):
+    """Ctrl-C or SIGTERM (``kill``, CI's time limit) during a run of two jobs: before, the
+    threads went on grading every submission (Ctrl-C) or the grader died and left two
+    kernels running the students' code, their folders and their cgroups (SIGTERM). Now
+    the kernels die, nothing of theirs is left, no grades are written, and the status is
+    the shell's (130, 143)."""
+    subs, book, jobs = tmp_path / "subs", tmp_path / "workbook", tmp_path / "tmp"
+    for folder in (subs, book, jobs):
+        folder.mkdir()
+    nbformat.write(EXERCISE, book / "exercise.ipynb")
+    for name in ("ann", "ben", "cat"):
+        (subs / name).mkdir()
+        nbformat.write(derive(EXERCISE, {2: "import time\ntime.sleep(3600)"}),
+                       subs / name / "exercise.ipynb")
+    out = tmp_path / "grades.csv"
+    # SIGINT as a terminal sends it, also where this test's own process ignores it
+    script = ("import signal, sys\nsignal.signal(signal.SIGINT, signal.default_int_handler)\n"
+              "from motorlib.grade import main\nsys.exit(main(sys.argv[1:]))\n")
+    run = subprocess.Popen([sys.executable, "-c", script, str(subs), "--out", str(out),
+                            "--jobs", "2", "--timeout", str(GENEROUS), "--workbook", str(book)],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           env=os.environ | {"TMPDIR": str(jobs)})
+    kernels, names = [], set()
+    try:
+        deadline = time.monotonic() + GENEROUS
+        while len(kernels) < 2 and time.monotonic() < deadline and run.poll() is None:
+            names |= {p.name for p in jobs.iterdir()}
+            kernels = [int(p.read_text()) for p in jobs.glob("*/kernel.pid") if p.read_text()]
+            time.sleep(0.2)
+        assert len(kernels) == 2, run.communicate()
+        run.send_signal(signum)
+        stdout, stderr = run.communicate(timeout=GENEROUS)
+    finally:
+        run.kill()
+    assert run.returncode == status, stderr
+    assert f"{word}: the kernels were stopped and their folders removed; no grades written" \
+        in stderr
+    assert "graded" not in stdout and not out.exists()
+    assert list(jobs.iterdir()) == []
+    assert all(ended(pid) for pid in kernels)
+    # where the grader makes its cgroups (none where it may make none)
+    probes = [g for g in [tasks.pids_group(f"motorlib-test-{os.getpid()}"),
+                          *tasks.limit_groups(f"motorlib-test-{os.getpid()}", 2**30)] if g]
+    for probe in probes:
+        tasks.remove_group(probe)
+    assert [p / n for p in {g.parent for g in probes} for n in names if (p / n).exists()] == []

@@ -16,7 +16,9 @@ happened (``ok``, ``error: <ExceptionName: first line> (cell N)``,
 ``timeout after N s``, ``not a notebook: <why>``, ``refused: <why>``,
 ``not executed``), and whatever it prints, wherever it writes it, never
 reaches the grader's terminal. Check records are read as untrusted data
-(:mod:`motorlib.grade.gradebook`).
+(:mod:`motorlib.grade.gradebook`). Ctrl-C or SIGTERM stops the whole run: the
+kernels and grading processes are killed, their folders and cgroups removed, no
+further submission starts, and no grades are written (exit status 130 or 143).
 
 Without bubblewrap, grading runs the students' code with the grader's rights:
 see the README's "For instructors" section for where to run it.
@@ -38,10 +40,8 @@ Examples
 
 from __future__ import annotations
 
-import argparse
 import concurrent.futures as cf
 import functools
-import glob
 import json
 import math
 import os
@@ -49,19 +49,20 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..check import MIME_TYPE
-from ..paths import not_an_earlier_output, write_atomic
-from .gradebook import is_gradebook, load_points, notes, records, table, write_csv
+from ..paths import write_atomic
+from .gradebook import notes, records, table, write_csv
 from .reading import SIZE_LIMIT, describe, load, resolved, why_refused
 from .restore import Workbook, counted, load_workbook
 from .sandbox import ENTRY_LIMIT, Sandbox, bwrap_works, kill_group, remove_tree
 from .tamper import review
-from .tasks import limit_groups, memory_kills, pids_group, remove_group, task_limit
+from .tasks import limit_groups, memory_kills, pids_group, remove_group
 
 __all__ = ["Submission", "Grade", "find_submissions", "grade_notebook", "grade_all",
            "choose_sandbox", "load_workbook", "table", "write_csv", "write_atomic", "main"]
@@ -214,6 +215,10 @@ STARTUP_LIMIT = 90.0
 #: Address space a graded kernel may use (bytes), unless told otherwise.
 MEMORY_LIMIT = 4 * 2**30
 
+#: Set while Ctrl-C or SIGTERM stops :func:`grade_all` (they reach the main thread only):
+#: the other threads' grading processes end, and no submission starts.
+_STOPPING = threading.Event()
+
 def _execute(nb, sandbox: Sandbox, timeout: float, kernel_name: str,
              protected: Sequence[str] = ()):
     """Run ``nb`` in a grading process of its own (see :mod:`._run`); status, outputs and
@@ -243,6 +248,8 @@ def _execute_once(nb, sandbox: Sandbox, timeout: float, kernel_name: str,
     cgroup stopped at its limit."""
     import nbformat
 
+    if _STOPPING.is_set():
+        return "interrupted", None, None
     job = Path(tempfile.mkdtemp(prefix="motorlib-grade-"))
     process = None
     # the kernel's cgroups: tasks, RAM and CPU (none where the grader can make no cgroup)
@@ -263,10 +270,12 @@ def _execute_once(nb, sandbox: Sandbox, timeout: float, kernel_name: str,
         with open(job / "runner.log", "wb") as log:
             process = subprocess.Popen(runner, stdin=subprocess.DEVNULL, stdout=log,
                                        stderr=log, start_new_session=True, cwd=job)
-        try:
-            process.wait(timeout=timeout + 2 * STARTUP_LIMIT)
-        except subprocess.TimeoutExpired:
-            return f"timeout after {timeout:g} s", None, None
+        deadline = time.monotonic() + timeout + 2 * STARTUP_LIMIT
+        while process.poll() is None:        # the main thread's Ctrl-C ends the wait too
+            if _STOPPING.wait(0.05):
+                return "interrupted", None, None
+            if time.monotonic() > deadline:
+                return f"timeout after {timeout:g} s", None, None
         if process.returncode < 0:
             return "", None, signal.Signals(-process.returncode).name
         result_file = job / "result.json"
@@ -473,7 +482,14 @@ def grade_all(paths: Iterable[str | os.PathLike], *, execute: bool = True,
     if not execute or jobs == 1 or len(submissions) <= 1:
         return list(_progress(map(task, submissions), len(submissions), progress))
     with cf.ThreadPoolExecutor(max_workers=min(jobs, len(submissions))) as pool:
-        return list(_progress(pool.map(task, submissions), len(submissions), progress))
+        try:
+            return list(_progress(pool.map(task, submissions), len(submissions), progress))
+        except BaseException:         # Ctrl-C, SIGTERM: stop the running ones, start none
+            _STOPPING.set()
+            pool.shutdown(cancel_futures=True)    # waits for their cleanup
+            raise
+        finally:
+            _STOPPING.clear()
 
 
 def _one_copy_each(submissions: list[Submission], workbook: Workbook) -> list[Submission]:
@@ -526,159 +542,4 @@ def _instructor_folders(workbook: Workbook | None) -> list[Path]:
     return [folder] if folder.is_dir() else []
 
 
-def _workbook_points(workbook: str | Path) -> dict[str, float]:
-    """Points per check name from the instructor's tables beside ``workbook`` (the one place
-    points are set); none when there is no ``instructor/`` folder (a students' copy)."""
-    from ..instructor import points_by_name, workbook_notebooks
-
-    instructor = Path(workbook).resolve().parent / "instructor"
-    if not instructor.is_dir():
-        return {}
-    return points_by_name(workbook_notebooks(workbook), instructor)
-
-
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m motorlib.grade",
-        description="Grade submitted workbook notebooks: run each in a fresh kernel in a "
-                    "temporary folder, collect the motorlib.check results, write a CSV "
-                    "(and an HTML summary). This RUNS THE STUDENTS' CODE: each kernel runs "
-                    "in a bubblewrap sandbox where bwrap is installed, but still grade in a "
-                    "throwaway account, container or VM with no secrets.")
-    parser.add_argument("submissions", nargs="+", metavar="SUBMISSION",
-                        help="a submitted .ipynb file, or a folder of them (one subfolder "
-                             "per student, or one file per student)")
-    parser.add_argument("--out", required=True, help="the CSV to write (one row per student)")
-    parser.add_argument("--html", help="also write an HTML summary (table and design scatter)")
-    parser.add_argument("--no-execute", dest="execute", action="store_false",
-                        help="read the stored outputs instead of running the notebooks "
-                             "(trusts what the students saved)")
-    parser.add_argument("--timeout", type=float, default=120.0,
-                        help="time limit per notebook in s (default 120)")
-    parser.add_argument("--jobs", type=int, default=None,
-                        help="notebooks run at once (default: the available cores)")
-    parser.add_argument("--kernel", default="python3",
-                        help="Jupyter kernel to run them in (default python3)")
-    parser.add_argument("--isolation", choices=["auto", "bwrap", "rlimits"], default="auto",
-                        help="auto (default): each kernel in a bubblewrap sandbox where bwrap "
-                             "works, else only under rlimits; bwrap: refuse to run without it")
-    parser.add_argument("--memory", type=float, default=MEMORY_LIMIT / 2**30,
-                        help="address space a kernel may use, in GiB (default "
-                             f"{MEMORY_LIMIT / 2**30:g})")
-    parser.add_argument("--workbook", default=str(WORKBOOK),
-                        help="folder of the workbook's notebooks, whose check cells are put "
-                             "back into every submission before it runs (default: this "
-                             "workbook's notebooks/)")
-    parser.add_argument("--points", help="JSON file of points per check name (default: the "
-                        "[points] tables of the workbook's instructor/ folder; 1 each where "
-                        "none is set)")
-    parser.add_argument("--force", action="store_true",
-                        help="replace the grader's own earlier output files (a .bak copy is "
-                        "kept of one holding other grades or hand edits); no other file is "
-                        "ever replaced")
-    return parser
-
-
-def _output_problem(out: Path, other: Path | None, force: bool,
-                    submissions: Sequence[Submission], own: Callable[[bytes], bool],
-                    what: str) -> str | None:
-    """Why the grader cannot or must not write ``out``; None when it can.
-
-    ``own`` tells an earlier output of the grader (``what``) from any other file, which
-    is never replaced, whatever the flags.
-    """
-    target = resolved(out)
-    if target is None:
-        return f"{str(out)!r} is a symbolic link that leads nowhere (a loop)"
-    if other is not None and target == resolved(other):
-        return f"--out and --html are the same file {str(out)!r}"
-    if out.is_dir():
-        return f"{str(out)!r} is a folder; name the file to write"
-    for sub in submissions:
-        # a folder given: its subfolders are students'; a file given: its own folder may be
-        root = sub.root.resolve()
-        student_folder = root in target.parent.parents or (sub.named and target.parent == root)
-        if target == resolved(sub.path) or student_folder:
-            return f"{str(out)!r} is a submission or in a student's folder; write it elsewhere"
-    if out.exists() and not force:
-        return f"{str(out)!r} exists; pass --force to replace it"
-    if os.path.lexists(out) and (refusal := not_an_earlier_output(out, own, what)):
-        return refusal
-    if not target.parent.is_dir():
-        return f"the folder of {str(out)!r} does not exist"
-    if not os.access(target.parent, os.W_OK | os.X_OK):
-        return f"the folder of {str(out)!r} is not writable"
-    return None
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Command line entry point; returns 0 once the files are written (rows say what failed).
-
-    Examples
-    --------
-    >>> import tempfile, pathlib
-    >>> with tempfile.TemporaryDirectory() as folder:
-    ...     _ = (pathlib.Path(folder) / "eve.ipynb").write_text("not JSON")
-    ...     main([folder, "--out", str(pathlib.Path(folder) / "g.csv"), "--no-execute"])
-    graded 1 notebooks (1 not ok) -> .../g.csv
-    0
-    """
-    parser = _parser()
-    args = parser.parse_args(argv)
-    if not (math.isfinite(args.timeout) and args.timeout > 0):
-        parser.error(f"--timeout must be a finite number of seconds > 0, got {args.timeout:g}")
-    if args.jobs is not None and args.jobs < 1:
-        parser.error(f"--jobs must be >= 1, got {args.jobs}")
-    if not (math.isfinite(args.memory) and args.memory > 0):
-        parser.error(f"--memory must be a finite number of GiB > 0, got {args.memory:g}")
-    try:
-        submitted = find_submissions(args.submissions)
-    except (FileNotFoundError, ValueError) as exc:
-        parser.error(str(exc))
-    html = Path(args.html) if args.html else None
-    from .report import is_summary, write_html
-    outputs = [(Path(args.out), html, is_gradebook, "grades CSV of motorlib.grade"),
-               (html, None, is_summary, "summary page of motorlib.grade")]
-    for out, other, own, what in outputs:
-        problem = out and _output_problem(out, other, args.force, submitted, own, what)
-        if problem:
-            parser.error(problem)
-    backups_before = _backups(Path(args.out), html)
-    if args.execute:
-        try:
-            isolation = choose_sandbox(args.isolation, args.timeout).isolation
-        except ValueError as exc:
-            parser.error(str(exc))
-        print(f"isolation: {isolation}; tasks per kernel: {_task_limit_here(isolation)}")
-    try:
-        points = load_points(args.points) if args.points else _workbook_points(args.workbook)
-        workbook = load_workbook(args.workbook) if args.execute else None
-        grades = grade_all(args.submissions, execute=args.execute, timeout=args.timeout,
-                           jobs=args.jobs, kernel_name=args.kernel, progress=True,
-                           isolation=args.isolation, memory=int(args.memory * 2**30),
-                           workbook=workbook)
-    except (FileNotFoundError, ValueError) as exc:
-        parser.error(str(exc))
-    write_csv(args.out, grades, force=args.force, points=points)
-    if args.html:
-        write_html(args.html, grades, force=args.force, points=points)
-    bad = [g for g in grades if g.status != "ok"]
-    print(f"graded {len(grades)} notebooks ({len(bad)} not ok) -> {args.out}"
-          + (f", {args.html}" if args.html else ""))
-    for kept in sorted(_backups(Path(args.out), html) - backups_before):
-        print(f"the earlier file, which held other grades or edits, is kept as {kept}")
-    return 0
-
-
-def _task_limit_here(isolation: str) -> str:
-    """What will limit each kernel's tasks (:func:`motorlib.grade.tasks.task_limit`)."""
-    probe = pids_group(f"motorlib-grade-probe-{os.getpid()}")
-    if probe is not None:
-        remove_group(probe)
-    return task_limit(isolation, probe)
-
-
-def _backups(*outputs: Path | None) -> set[Path]:
-    """The ``NAME.bak``, ``NAME.1.bak``, ... copies next to ``outputs``."""
-    return {p for out in outputs if out is not None
-            for p in out.parent.glob(glob.escape(out.name) + "*.bak")}
+from .cli import main  # noqa: E402  (the command line uses the functions above)

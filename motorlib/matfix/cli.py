@@ -12,11 +12,9 @@ and leave it behind).
 from __future__ import annotations
 
 import argparse
-import contextlib
-import signal
-import threading
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 
+from ..termination import exit_status, sigterm_unwinds
 from . import one_line, repairs
 
 _RULES = """\
@@ -45,28 +43,6 @@ did, 2 for bad arguments (e.g. an --out that cannot be created), 130 when
 interrupted (Ctrl-C) and 143 when terminated (SIGTERM) after the files already
 listed.
 """
-
-
-class _Terminated(KeyboardInterrupt):
-    """SIGTERM, raised where the run is, so it unwinds as Ctrl-C does."""
-
-
-def _raise_terminated(signum: int, frame: object) -> None:
-    raise _Terminated
-
-
-@contextlib.contextmanager
-def _sigterm_unwinds() -> Iterator[None]:
-    """Within: SIGTERM raises :class:`_Terminated` (in the main thread only, where Python
-    runs signal handlers); the handler before is put back after."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    before = signal.signal(signal.SIGTERM, _raise_terminated)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, before)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -105,7 +81,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     results = []
     try:
-        with _sigterm_unwinds():
+        with sigterm_unwinds():
             for r in repairs(args.paths, out=args.out, in_place=args.in_place,
                              dry_run=args.dry_run, force=args.force,
                              progress=False if args.no_progress else None):
@@ -114,10 +90,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as err:            # bad arguments: raised before any file is read
         parser.error(one_line(str(err)))
     except KeyboardInterrupt as stop:
-        terminated = isinstance(stop, _Terminated)
-        print(f"{'terminated' if terminated else 'interrupted'} after {len(results)} files "
+        status = exit_status(stop)
+        print(f"{'terminated' if status == 143 else 'interrupted'} after {len(results)} files "
               f"(listed above); the file in progress was not replaced")
-        return 143 if terminated else 130
+        return status
     counts = {s: sum(r.status == s for r in results) for s in ("fixed", "already fine", "failed")}
     print(f"{'dry run: ' if args.dry_run else ''}{counts['fixed']} fixed, "
           f"{counts['already fine']} already fine, {counts['failed']} failed")
