@@ -122,10 +122,10 @@ def run_all(nb: nbformat.NotebookNode) -> Run:
         start = time.perf_counter()
         try:
             client.execute(env=STUDENT_ENV)
+            wall = time.perf_counter() - start        # kernel start and Run All
         finally:
-            if km.has_kernel:                         # nbclient stops only kernels it made
-                km.shutdown_kernel(now=True)
-        wall = time.perf_counter() - start
+            if km.has_kernel:                         # nbclient stops only kernels it made:
+                km.shutdown_kernel()                  # gracefully, so its atexit cleanup runs
     text = "".join(o.get("text", "") for o in nb.cells[-1].outputs if o.get("name") == "stdout")
     cpu, figures, figure_cpu, native_cpu = text.split()[-4:]
     return Run(float(cpu), wall, int(figures), float(figure_cpu), float(native_cpu))

@@ -116,3 +116,13 @@ def test_every_stored_figure_fits_its_canvas(path):
                 if png.size != (int(size[1]), int(size[2])):
                     misfits.append((index, png.size, size[0]))
     assert misfits == []
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_no_notebook_leaves_temporary_files_behind(path):
+    # tempfile.mkdtemp's folder outlives the kernel: each Run All of 05 left its repaired
+    # copies in the student's /tmp. A TemporaryDirectory goes with the kernel (or its block).
+    cells = json.loads(path.read_text(encoding="utf-8"))["cells"]
+    code = "\n".join("".join(c["source"]) for c in cells if c["cell_type"] == "code")
+    assert not re.search(r"\b(mkdtemp|mkstemp|NamedTemporaryFile\([^)]*delete\s*=\s*False)",
+                         code)
