@@ -57,6 +57,10 @@ __all__ = [
 #: Settling band (fraction of the step size) and rise-time limits, as in stepinfo.
 SETTLING_BAND = 0.02
 RISE_LIMITS = (0.1, 0.9)
+#: A final error within this share of the step size is rounding, reported as 0: a settled
+#: simulation ends a few units in the last place off (5.6e-16 rad on one machine, 2.9e-15
+#: on another, for the same loop), which a table would print as if it were a result.
+ROUNDING = 1e-12
 
 
 def _pair(y: object, y_model: object, names: tuple[str, str]) -> tuple[np.ndarray, np.ndarray]:
@@ -164,7 +168,8 @@ def step_metrics(t: object, y: object, y_final: float | None = None,
     dict
         ``rise_time``, ``settling_time`` (s from ``t[0]``), ``settled`` (bool),
         ``overshoot``, ``undershoot`` (% of the step size), ``peak``, ``peak_time``,
-        ``steady_state_error`` (``y_final - y[-1]``), ``iae`` (integral of
+        ``steady_state_error`` (``y_final - y[-1]``; 0 within :data:`ROUNDING` of
+        the step size), ``iae`` (integral of
         ``|y_final - y|``, units of y times s), ``y_initial``, ``y_final``.
         Definitions in the module docstring.
 
@@ -219,6 +224,7 @@ def step_metrics(t: object, y: object, y_final: float | None = None,
     peak_index = int(np.argmax(np.abs(y - y0)))
     error = np.abs(yf - y)
     iae = float(np.trapezoid(error, t))
+    final_error = float(yf - y[-1])
     return {
         "rise_time": rise_time,
         "settling_time": settling_time,
@@ -227,7 +233,7 @@ def step_metrics(t: object, y: object, y_final: float | None = None,
         "undershoot": float(100.0 * max(0.0, -yn.min())),
         "peak": float(y[peak_index]),
         "peak_time": float(tr[peak_index]),
-        "steady_state_error": float(yf - y[-1]),
+        "steady_state_error": 0.0 if abs(final_error) <= ROUNDING * abs(size) else final_error,
         "iae": iae,
         "y_initial": y0,
         "y_final": yf,

@@ -159,6 +159,23 @@ class _Axes:
         return self.point(self.gains(u))
 
 
+#: How much lower a cost must be to count as lower: a relative 1e-9, far above the
+#: simulation's rounding (about 1e-13 relative, which differs between machines and BLAS
+#: builds) and far below what a 0.5 % step changes. With a plain "<", a step that changed
+#: the cost only by rounding moved the search on one machine and not on another: the same
+#: notebook took 41 simulations on one and 42 on the next.
+_COST_RTOL = 1e-9
+
+
+def _lower(a: float, b: float) -> bool:
+    """Whether cost ``a`` is lower than ``b`` by more than :data:`_COST_RTOL` (relative).
+
+    >>> _lower(1.0, 1.0 + 1e-12), _lower(1.0, 1.0 + 1e-6)
+    (False, True)
+    """
+    return a < b - _COST_RTOL * abs(b) if math.isfinite(b) else a < b
+
+
 def _parabola_step(cost: Callable[[np.ndarray], float], axes: _Axes, x: np.ndarray,
                    fx: float, i: int, tried: list[tuple[float, float]], h: float,
                    xtol: float) -> tuple[np.ndarray, float, float]:
@@ -174,7 +191,7 @@ def _parabola_step(cost: Callable[[np.ndarray], float], axes: _Axes, x: np.ndarr
         y = x.copy()
         y[i] += jump
         y = axes.project(y)
-        if (fy := cost(y)) < fx:
+        if _lower(fy := cost(y), fx):
             x, fx = y, fy
     return x, fx, max(abs(jump), h / 4)
 
@@ -188,7 +205,8 @@ def _pattern_search(cost: Callable[[np.ndarray], float], axes: _Axes, x: np.ndar
     costs, and shrink the step to that jump, at least fourfold), then repeats the
     sweep's displacement while that pays (pattern move). When every step is below
     ``xtol``, a poll tries +/- ``xtol`` on every axis (those the box allows): if none
-    lowers the cost, the point has converged; otherwise the search goes on.
+    lowers the cost, the point has converged; otherwise the search goes on. "Lower" is
+    lower by more than rounding (:func:`_lower`), so every machine takes the same path.
     """
     x = axes.project(x)
     fx = cost(x)
@@ -207,7 +225,7 @@ def _pattern_search(cost: Callable[[np.ndarray], float], axes: _Axes, x: np.ndar
                 y = axes.project(y)
                 if y[i] != x[i]:              # else the box allows no move that way
                     tried.append((y[i] - x[i], cost(y)))
-                    if tried[-1][1] < fx:
+                    if _lower(tried[-1][1], fx):
                         x, fx = y, tried[-1][1]
                         break
             else:     # no success; at a bound, leave the axis to the poll
@@ -216,12 +234,12 @@ def _pattern_search(cost: Callable[[np.ndarray], float], axes: _Axes, x: np.ndar
                     x, fx, steps[i] = _parabola_step(cost, axes, x, fx, i, tried, h, xtol)
                 continue
             steps[i] = 2 * h
-        if fx < f_base:
+        if _lower(fx, f_base):
             polling = False
             k = 1.0
             while True:
                 y = axes.project(x + k * (x - base))
-                if not (fy := cost(y)) < fx:
+                if not _lower(fy := cost(y), fx):
                     break
                 x, fx, k = y, fy, 2 * k
         elif polling:
@@ -252,9 +270,11 @@ def autotune(plant: control.LTI | MotorParams, ctrl: PID | None = None,
 
     **Convergence** (``stopped_by="converged"``): every step is below ``xtol`` and no
     point :math:`\pm` ``xtol`` along any axis (a change of about ``100 * xtol`` % in
-    one gain, where the box allows it) lowers the cost: the result is a local minimum
-    of the cost at that resolution. A local one: the cost has kinks (saturation,
-    the overshoot limit), and another start may find a lower one.
+    one gain, where the box allows it) lowers the cost by more than a relative 1e-9 (a
+    change that rounding alone could make would send the search down another path on
+    another machine): the result is a local minimum of the cost at that resolution. A
+    local one: the cost has kinks (saturation, the overshoot limit), and another start may
+    find a lower one.
 
     Parameters
     ----------
@@ -299,7 +319,7 @@ def autotune(plant: control.LTI | MotorParams, ctrl: PID | None = None,
     >>> res.stopped_by, res.cost < res.initial_cost, res.overshoot <= 5.0
     ('converged', True, True)
     >>> print(res.message)
-    converged after 44 simulations: no 0.5 % step on any axis lowers the cost (best 0.00198448)
+    converged after 42 simulations: no 0.5 % step on any axis lowers the cost (best 0.00198448)
     >>> print(ml.autotune(P, max_evals=5).message)
     max_evals after 5 simulations: the limit came before convergence (best 0.00687602)
     """
@@ -364,7 +384,11 @@ def autotune(plant: control.LTI | MotorParams, ctrl: PID | None = None,
 
     def cost(u: np.ndarray) -> float:
         gains = axes.gains(u)
-        key = tuple(gains.tolist())
+        # one point, however the search's arithmetic reached it: gains that differ by less
+        # than a millionth of xtol are simulated once (a step there and back again lands a
+        # few rounding errors away, and was simulated anew; which points did depended on
+        # the machine's last bits, and so did the count)
+        key = tuple(np.rint(np.log(gains) / (1e-6 * xtol)).astype(np.int64).tolist())
         if key in seen:
             return seen[key]
         if seen and len(seen) >= max_evals:      # the start is always simulated
@@ -378,7 +402,7 @@ def autotune(plant: control.LTI | MotorParams, ctrl: PID | None = None,
             return 1e12
         value, j, over = evaluate(c)
         seen[key] = value
-        if value < best["cost"]:
+        if _lower(value, best["cost"]):
             best.update(cost=value, ctrl=c, itae=j, overshoot=over)
         if status is not None:
             status.update(f"autotune: simulation {len(seen)}, best cost {best['cost']:.6g}")

@@ -276,3 +276,15 @@ def test_table_units_and_flags_say_what_they_are():
     assert "IAE (rad/s s)" in ml.metrics_table({"a": {"iae": 1.0}}, units="rad/s")
     with pytest.raises(ValueError, match="percent must be True or False, got 'no'"):
         ml.average_deviation([1.0, 2.0], [1.0, 2.5], percent="no")
+
+
+def test_a_final_error_at_the_level_of_rounding_is_zero():
+    # a settled loop ended 5.6e-16 rad off on one machine and 2.9e-15 on another, and the
+    # notebook's table printed either as a result; within 1e-12 of the step it is 0, and a
+    # real error (1e-9 of the step) is still reported
+    t = np.linspace(0.0, 1.0, 101)
+    y = 2.0 * (1 - np.exp(-20 * t))
+    for last, expected in [(2.0 + 3e-15, 0.0), (2.0 - 5e-16, 0.0), (2.0 - 2e-9, 2e-9)]:
+        y[-1] = last
+        m = ml.step_metrics(t, y, y_final=2.0)
+        assert m["steady_state_error"] == pytest.approx(expected, rel=1e-6, abs=0.0)

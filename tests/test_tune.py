@@ -63,6 +63,39 @@ def test_autotune_converges_on_the_notebook_case():
     assert res.ctrl.kp == ml.AUTOTUNE_BOUNDS["kp"][1]        # ITAE asks for more gain
 
 
+def test_autotune_takes_one_path_whatever_the_last_bits():
+    # the notebook's autotune took 41 simulations on one machine and 42 on another (and the
+    # doctest 44 against 45): a step there and back landed a rounding error away and was
+    # simulated anew, and which points did depended on the machine's arithmetic. Rounding
+    # -sized changes of the plant (as another CPU's BLAS or exp would make) now change
+    # neither the count nor the gains
+    runs = [ml.autotune(ml.first_order(17.49 * (1 + k * 1e-14), 0.0815) * ml.integrator(),
+                        time_budget=math.inf) for k in (0, 1, -1, 30)]
+    assert len({r.n_evals for r in runs}) == 1, [r.n_evals for r in runs]
+    for r in runs[1:]:
+        assert [r.ctrl.kp, r.ctrl.ki, r.ctrl.kd] == pytest.approx(
+            [runs[0].ctrl.kp, runs[0].ctrl.ki, runs[0].ctrl.kd], rel=1e-9)
+
+
+def test_the_search_does_not_follow_rounding_noise():
+    # a cost flat but for noise at the level of rounding (1e-15 relative): no point is
+    # lower, so the search ends where it started (its steps shrink to the poll's on a
+    # flat cost; with a plain "<" it wandered after the noise)
+    from motorlib.tune import _Axes, _pattern_search
+
+    rng = np.random.default_rng(0)
+    axes = _Axes(["kp", "ki", "kd"], ml.AUTOTUNE_BOUNDS)
+    start = axes.point(np.array([5.0, 0.2, 0.15]))
+    calls = []
+
+    def cost(u):
+        calls.append(u)
+        return 1.0 + 1e-15 * rng.standard_normal()
+
+    x, _ = _pattern_search(cost, axes, start, 0.5, 0.005)
+    assert np.array_equal(x, axes.project(start))
+
+
 def test_autotune_says_which_safety_limit_stopped_it(model2):
     res = ml.autotune(model2, max_evals=5)
     assert (res.stopped_by, res.n_evals) == ("max_evals", 5)
