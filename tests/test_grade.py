@@ -1109,16 +1109,18 @@ def ended(pid: int, wait: float = 30.0) -> bool:
         time.sleep(0.1)
 
 
-@pytest.mark.parametrize("signum, status, word", [(signal.SIGINT, 130, "interrupted"),
-                                                  (signal.SIGTERM, 143, "terminated")])
-def test_ctrl_c_or_sigterm_stops_every_kernel_and_writes_nothing(tmp_path, signum, status, word):
-    """Ctrl-C or SIGTERM (``kill``, CI's time limit) during a run of two jobs: before, the
+@pytest.mark.parametrize("signum, status, word, jobs", [
+    (signal.SIGINT, 130, "interrupted", 2), (signal.SIGTERM, 143, "terminated", 2),
+    (signal.SIGTERM, 143, "terminated", 1)])
+def test_ctrl_c_or_sigterm_stops_every_kernel_and_writes_nothing(tmp_path, signum, status, word,
+                                                                jobs):
+    """Ctrl-C or SIGTERM (``kill``, CI's time limit) during a run (two jobs, or one): before, the
     threads went on grading every submission (Ctrl-C) or the grader died and left two
     kernels running the students' code, their folders and their cgroups (SIGTERM). Now
     the kernels die, nothing of theirs is left, no grades are written, and the status is
     the shell's (130, 143)."""
-    subs, book, jobs = tmp_path / "subs", tmp_path / "workbook", tmp_path / "tmp"
-    for folder in (subs, book, jobs):
+    subs, book, temp = tmp_path / "subs", tmp_path / "workbook", tmp_path / "tmp"
+    for folder in (subs, book, temp):
         folder.mkdir()
     nbformat.write(EXERCISE, book / "exercise.ipynb")
     for name in ("ann", "ben", "cat"):
@@ -1130,17 +1132,17 @@ def test_ctrl_c_or_sigterm_stops_every_kernel_and_writes_nothing(tmp_path, signu
     script = ("import signal, sys\nsignal.signal(signal.SIGINT, signal.default_int_handler)\n"
               "from motorlib.grade import main\nsys.exit(main(sys.argv[1:]))\n")
     run = subprocess.Popen([sys.executable, "-c", script, str(subs), "--out", str(out),
-                            "--jobs", "2", "--timeout", str(GENEROUS), "--workbook", str(book)],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                           env=os.environ | {"TMPDIR": str(jobs)})
+                            "--jobs", str(jobs), "--timeout", str(GENEROUS), "--workbook",
+                            str(book)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           env=os.environ | {"TMPDIR": str(temp)})
     kernels, names = [], set()
     try:
         deadline = time.monotonic() + GENEROUS
-        while len(kernels) < 2 and time.monotonic() < deadline and run.poll() is None:
-            names |= {p.name for p in jobs.iterdir()}
-            kernels = [int(p.read_text()) for p in jobs.glob("*/kernel.pid") if p.read_text()]
+        while len(kernels) < jobs and time.monotonic() < deadline and run.poll() is None:
+            names |= {p.name for p in temp.iterdir()}
+            kernels = [int(p.read_text()) for p in temp.glob("*/kernel.pid") if p.read_text()]
             time.sleep(0.2)
-        assert len(kernels) == 2, run.communicate()
+        assert len(kernels) == jobs, run.communicate()
         run.send_signal(signum)
         stdout, stderr = run.communicate(timeout=GENEROUS)
     finally:
@@ -1149,7 +1151,7 @@ def test_ctrl_c_or_sigterm_stops_every_kernel_and_writes_nothing(tmp_path, signu
     assert f"{word}: the kernels were stopped and their folders removed; no grades written" \
         in stderr
     assert "graded" not in stdout and not out.exists()
-    assert list(jobs.iterdir()) == []
+    assert list(temp.iterdir()) == []
     assert all(ended(pid) for pid in kernels)
     # where the grader makes its cgroups (none where it may make none)
     probes = [g for g in [tasks.pids_group(f"motorlib-test-{os.getpid()}"),
