@@ -18,6 +18,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -1109,28 +1110,43 @@ def ended(pid: int, wait: float = 30.0) -> bool:
         time.sleep(0.1)
 
 
-@pytest.mark.parametrize("signum, status, word, jobs", [
-    (signal.SIGINT, 130, "interrupted", 2), (signal.SIGTERM, 143, "terminated", 2),
-    (signal.SIGTERM, 143, "terminated", 1)])
+def _running(pattern: str) -> list[str]:
+    found = subprocess.run(["pgrep", "-f", pattern], capture_output=True, text=True)
+    return found.stdout.split()
+
+
+@pytest.mark.parametrize("signum, status, word, jobs, times", [
+    (signal.SIGINT, 130, "interrupted", 2, 1), (signal.SIGTERM, 143, "terminated", 2, 1),
+    (signal.SIGTERM, 143, "terminated", 1, 1), (signal.SIGTERM, 143, "terminated", 1, 2),
+    (signal.SIGINT, 130, "interrupted", 1, 2)])
 def test_ctrl_c_or_sigterm_stops_every_kernel_and_writes_nothing(tmp_path, signum, status, word,
-                                                                jobs):
-    """Ctrl-C or SIGTERM (``kill``, CI's time limit) during a run (two jobs, or one): before, the
-    threads went on grading every submission (Ctrl-C) or the grader died and left two
-    kernels running the students' code, their folders and their cgroups (SIGTERM). Now
-    the kernels die, nothing of theirs is left, no grades are written, and the status is
-    the shell's (130, 143)."""
+                                                                jobs, times):
+    """Ctrl-C or SIGTERM (``kill``, CI's time limit) during a run (two jobs, or one; once,
+    or twice at once): before, the threads went on grading every submission (Ctrl-C) or
+    the grader died and left two kernels running the students' code, their folders and
+    their cgroups (SIGTERM); later, a second signal stopped the cleanup of the first
+    (with one job), and the process a student's notebook had detached ran on. Now the
+    kernels and their processes die, nothing of theirs is left, no grades are written, and
+    the status is the shell's (130, 143)."""
     subs, book, temp = tmp_path / "subs", tmp_path / "workbook", tmp_path / "tmp"
+    detached = f"3600.{os.getpid()}{signum}{jobs}{times}"      # a name pgrep finds
     for folder in (subs, book, temp):
         folder.mkdir()
     nbformat.write(EXERCISE, book / "exercise.ipynb")
     for name in ("ann", "ben", "cat"):
         (subs / name).mkdir()
-        nbformat.write(derive(EXERCISE, {2: "import time\ntime.sleep(3600)"}),
+        nbformat.write(derive(EXERCISE, {2: "import subprocess, time\n"
+                                            f"subprocess.Popen(['sleep', '{detached}'], "
+                                            "start_new_session=True)\ntime.sleep(3600)"}),
                        subs / name / "exercise.ipynb")
     out = tmp_path / "grades.csv"
-    # SIGINT as a terminal sends it, also where this test's own process ignores it
-    script = ("import signal, sys\nsignal.signal(signal.SIGINT, signal.default_int_handler)\n"
-              "from motorlib.grade import main\nsys.exit(main(sys.argv[1:]))\n")
+    # SIGINT as a terminal sends it, also where this test's own process ignores it; the
+    # second signal comes as the cleanup starts killing the first kernel
+    script = ("import os, signal, sys\nsignal.signal(signal.SIGINT, signal.default_int_handler)\n"
+              "import motorlib.grade as grade\nreal = grade.kill_group\n"
+              f"def kill_group(pid):\n    if {times} > 1:\n        os.kill(os.getpid(), {signum})\n"
+              "    return real(pid)\n"
+              "grade.kill_group = kill_group\nsys.exit(grade.main(sys.argv[1:]))\n")
     run = subprocess.Popen([sys.executable, "-c", script, str(subs), "--out", str(out),
                             "--jobs", str(jobs), "--timeout", str(GENEROUS), "--workbook",
                             str(book)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -1143,6 +1159,8 @@ def test_ctrl_c_or_sigterm_stops_every_kernel_and_writes_nothing(tmp_path, signu
             kernels = [int(p.read_text()) for p in temp.glob("*/kernel.pid") if p.read_text()]
             time.sleep(0.2)
         assert len(kernels) == jobs, run.communicate()
+        while len(_running(f"sleep {detached}")) < jobs and time.monotonic() < deadline:
+            time.sleep(0.2)
         run.send_signal(signum)
         stdout, stderr = run.communicate(timeout=GENEROUS)
     finally:
@@ -1153,9 +1171,75 @@ def test_ctrl_c_or_sigterm_stops_every_kernel_and_writes_nothing(tmp_path, signu
     assert "graded" not in stdout and not out.exists()
     assert list(temp.iterdir()) == []
     assert all(ended(pid) for pid in kernels)
+    assert all(ended(int(pid)) for pid in _running(f"sleep {detached}"))
     # where the grader makes its cgroups (none where it may make none)
     probes = [g for g in [tasks.pids_group(f"motorlib-test-{os.getpid()}"),
                           *tasks.limit_groups(f"motorlib-test-{os.getpid()}", 2**30)] if g]
     for probe in probes:
         tasks.remove_group(probe)
     assert [p / n for p in {g.parent for g in probes} for n in names if (p / n).exists()] == []
+
+
+def test_ctrl_c_stops_only_the_grade_all_it_reaches(tmp_path, monkeypatch):
+    # two grade_all calls in one process (an instructor's notebook grading two classes at
+    # once, say): Ctrl-C stops the main thread's. The stop was one for the whole process,
+    # so the other call returned its rows as "interrupted", as if they were grades.
+    book = tmp_path / "workbook"
+    book.mkdir()
+    nbformat.write(EXERCISE, book / "exercise.ipynb")
+    workbook = grade.load_workbook(book)
+    classes = {"stopped": "import time\ntime.sleep(3600)",
+               "going on": "import time\ntime.sleep(8)\nx = 2.0"}
+    for name, answer in classes.items():
+        for student in ("a", "b"):
+            (tmp_path / name / student).mkdir(parents=True)
+            nbformat.write(derive(EXERCISE, {2: answer}),
+                           tmp_path / name / student / "exercise.ipynb")
+    temp = tmp_path / "tmp"
+    temp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temp))
+    other: dict = {}
+    going_on = threading.Thread(target=lambda: other.update(rows=grade.grade_all(
+        [tmp_path / "going on"], timeout=GENEROUS, jobs=2, workbook=workbook)))
+
+    def interrupt_once_four_kernels_run():
+        deadline = time.monotonic() + GENEROUS
+        while len(list(temp.glob("*/kernel.pid"))) < 4 and time.monotonic() < deadline:
+            time.sleep(0.2)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        going_on.start()
+        threading.Thread(target=interrupt_once_four_kernels_run, daemon=True).start()
+        with pytest.raises(KeyboardInterrupt):
+            grade.grade_all([tmp_path / "stopped"], timeout=GENEROUS, jobs=2, workbook=workbook)
+        going_on.join(GENEROUS)
+    finally:
+        signal.signal(signal.SIGINT, before)
+    assert [(g.status, [(r["check"], r["status"]) for r in g.records if r["check"] == "x"])
+            for g in other["rows"]] == [("ok", [("x", "PASS")])] * 2
+    assert list(temp.iterdir()) == []
+
+
+def test_sigterm_while_the_grades_are_written_writes_both_files(tmp_path):
+    # SIGTERM between the CSV and the summary page: Python's default ended the grader
+    # there, the CSV written, no page, its temporary file left. The two are written as
+    # one now, then the stop is taken, and said.
+    subs = tmp_path / "subs"
+    subs.mkdir()
+    for student in ("ann", "ben"):
+        nbformat.write(notebook("1 + 1"), subs / f"{student}.ipynb")
+    out, page = tmp_path / "out" / "grades.csv", tmp_path / "out" / "summary.html"
+    out.parent.mkdir()
+    script = ("import os, signal, sys\nimport motorlib.grade.cli as cli\nreal = cli.write_csv\n"
+              "def write_csv(*args, **kwargs):\n    real(*args, **kwargs)\n"
+              "    os.kill(os.getpid(), signal.SIGTERM)\n"
+              "cli.write_csv = write_csv\nsys.exit(cli.main(sys.argv[1:]))\n")
+    run = subprocess.run([sys.executable, "-c", script, str(subs), "--out", str(out), "--html",
+                          str(page), "--no-execute"], capture_output=True, text=True,
+                         timeout=GENEROUS)
+    assert run.returncode == 143, run.stderr
+    assert f"terminated after the grades were written to {out}, {page}" in run.stderr
+    assert sorted(p.name for p in out.parent.iterdir()) == ["grades.csv", "summary.html"]
+    assert report.is_summary(page.read_bytes()) and gradebook.is_gradebook(out.read_bytes())

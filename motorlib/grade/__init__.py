@@ -18,7 +18,8 @@ happened (``ok``, ``error: <ExceptionName: first line> (cell N)``,
 reaches the grader's terminal. Check records are read as untrusted data
 (:mod:`motorlib.grade.gradebook`). Ctrl-C or SIGTERM stops the whole run: the
 kernels and grading processes are killed, their folders and cgroups removed, no
-further submission starts, and no grades are written (exit status 130 or 143).
+further submission starts, and no grades are written (exit status 130 or 143); only the
+:func:`grade_all` call the signal reaches stops (one in another thread goes on).
 
 Without bubblewrap, grading runs the students' code with the grader's rights:
 see the README's "For instructors" section for where to run it.
@@ -41,6 +42,7 @@ Examples
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextvars
 import functools
 import json
 import math
@@ -57,6 +59,7 @@ from pathlib import Path
 
 from ..check import MIME_TYPE
 from ..paths import write_atomic
+from ..termination import signals_deferred
 from .gradebook import notes, records, table, write_csv
 from .reading import SIZE_LIMIT, describe, load, resolved, why_refused
 from .restore import Workbook, counted, load_workbook
@@ -215,9 +218,11 @@ STARTUP_LIMIT = 90.0
 #: Address space a graded kernel may use (bytes), unless told otherwise.
 MEMORY_LIMIT = 4 * 2**30
 
-#: Set while Ctrl-C or SIGTERM stops :func:`grade_all` (they reach the main thread only):
-#: the other threads' grading processes end, and no submission starts.
-_STOPPING = threading.Event()
+#: The event that stops the :func:`grade_all` whose worker thread reads it: set when Ctrl-C
+#: or SIGTERM (which reach the main thread only) stops that call; its grading processes
+#: end and no submission of it starts. One per call: another call in another thread goes on.
+_STOP: contextvars.ContextVar[threading.Event | None] = contextvars.ContextVar(
+    "motorlib_grade_stop", default=None)
 
 def _execute(nb, sandbox: Sandbox, timeout: float, kernel_name: str,
              protected: Sequence[str] = ()):
@@ -248,7 +253,8 @@ def _execute_once(nb, sandbox: Sandbox, timeout: float, kernel_name: str,
     cgroup stopped at its limit."""
     import nbformat
 
-    if _STOPPING.is_set():
+    stop = _STOP.get() or threading.Event()          # the main thread's: never set
+    if stop.is_set():
         return "interrupted", None, None
     job = Path(tempfile.mkdtemp(prefix="motorlib-grade-"))
     process = None
@@ -272,7 +278,7 @@ def _execute_once(nb, sandbox: Sandbox, timeout: float, kernel_name: str,
                                        stderr=log, start_new_session=True, cwd=job)
         deadline = time.monotonic() + timeout + 2 * STARTUP_LIMIT
         while process.poll() is None:        # the main thread's Ctrl-C ends the wait too
-            if _STOPPING.wait(0.05):
+            if stop.wait(0.05):
                 return "interrupted", None, None
             if time.monotonic() > deadline:
                 return f"timeout after {timeout:g} s", None, None
@@ -285,16 +291,17 @@ def _execute_once(nb, sandbox: Sandbox, timeout: float, kernel_name: str,
         executed = nbformat.from_dict(result["notebook"]) if result["notebook"] else None
         return str(result["status"]), executed, None
     finally:
-        if process is not None:
-            kill_group(process.pid)
-            process.wait()
-        pid_file = job / "kernel.pid"
-        if pid_file.is_file():
-            kill_group(int(pid_file.read_text()))
-        stopped.append(memory_kills(groups))
-        for group in groups:
-            remove_group(group)
-        remove_tree(job)
+        with signals_deferred():            # a second Ctrl-C waits until all is removed
+            if process is not None:
+                kill_group(process.pid)
+                process.wait()
+            pid_file = job / "kernel.pid"
+            if pid_file.is_file():
+                kill_group(int(pid_file.read_text()))
+            stopped.append(memory_kills(groups))
+            for group in groups:
+                remove_group(group)
+            remove_tree(job)
 
 
 def grade_notebook(path: str | os.PathLike, student: str | None = None, *, execute: bool = True,
@@ -481,15 +488,22 @@ def grade_all(paths: Iterable[str | os.PathLike], *, execute: bool = True,
     task = functools.partial(_grade_one, **options)
     if not execute or jobs == 1 or len(submissions) <= 1:
         return list(_progress(map(task, submissions), len(submissions), progress))
+    stop = threading.Event()
+
+    def submit(pool: cf.Executor, submission: Submission) -> cf.Future:
+        context = contextvars.copy_context()          # one per task: a context runs once
+        context.run(_STOP.set, stop)
+        return pool.submit(context.run, task, submission)
+
     with cf.ThreadPoolExecutor(max_workers=min(jobs, len(submissions))) as pool:
+        futures = [submit(pool, s) for s in submissions]
         try:
-            return list(_progress(pool.map(task, submissions), len(submissions), progress))
+            return list(_progress((f.result() for f in futures), len(futures), progress))
         except BaseException:         # Ctrl-C, SIGTERM: stop the running ones, start none
-            _STOPPING.set()
-            pool.shutdown(cancel_futures=True)    # waits for their cleanup
+            stop.set()
+            with signals_deferred():
+                pool.shutdown(cancel_futures=True)    # waits for their cleanup
             raise
-        finally:
-            _STOPPING.clear()
 
 
 def _one_copy_each(submissions: list[Submission], workbook: Workbook) -> list[Submission]:

@@ -2,7 +2,9 @@
 
 Its options, the refusal of an output it must not write (a submission, a student's
 folder, a file that is no earlier output of the grader), and the run: Ctrl-C or SIGTERM
-stops every kernel, removes their folders and writes no grades (exit status 130 or 143).
+stops every kernel, removes their folders and writes no grades (exit status 130 or 143);
+a second one does not cut the cleanup short, and one that comes while the grades are
+written waits until both files are.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from ..paths import not_an_earlier_output
-from ..termination import exit_status, sigterm_unwinds
+from ..termination import exit_status, signals_deferred, stops_unwind
 from . import (
     MEMORY_LIMIT,
     WORKBOOK,
@@ -158,7 +160,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         points = load_points(args.points) if args.points else _workbook_points(args.workbook)
         workbook = load_workbook(args.workbook) if args.execute else None
-        with sigterm_unwinds():
+        with stops_unwind():
             grades = grade_all(args.submissions, execute=args.execute, timeout=args.timeout,
                                jobs=args.jobs, kernel_name=args.kernel, progress=True,
                                isolation=args.isolation, memory=int(args.memory * 2**30),
@@ -166,18 +168,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as exc:
         parser.error(str(exc))
     except KeyboardInterrupt as stop:
-        print(f"{'terminated' if exit_status(stop) == 143 else 'interrupted'}: the kernels were "
-              "stopped and their folders removed; no grades written", file=sys.stderr)
+        print(f"{_stopped(stop)}: the kernels were stopped and their folders removed; no grades "
+              "written", file=sys.stderr)
         return exit_status(stop)
-    write_csv(args.out, grades, force=args.force, points=points)
-    if args.html:
-        write_html(args.html, grades, force=args.force, points=points)
+    written = []
+    try:
+        with stops_unwind(), signals_deferred():      # both files, or (stopped before) none
+            write_csv(args.out, grades, force=args.force, points=points)
+            written.append(args.out)
+            if args.html:
+                write_html(args.html, grades, force=args.force, points=points)
+                written.append(args.html)
+    except KeyboardInterrupt as stop:                    # came while they were written
+        print(f"{_stopped(stop)} after the grades were written to {', '.join(written)}",
+              file=sys.stderr)
+        return exit_status(stop)
     bad = [g for g in grades if g.status != "ok"]
     print(f"graded {len(grades)} notebooks ({len(bad)} not ok) -> {args.out}"
           + (f", {args.html}" if args.html else ""))
     for kept in sorted(_backups(Path(args.out), html) - backups_before):
         print(f"the earlier file, which held other grades or edits, is kept as {kept}")
     return 0
+
+
+def _stopped(stop: KeyboardInterrupt) -> str:
+    return "terminated" if exit_status(stop) == 143 else "interrupted"
 
 
 def _task_limit_here(isolation: str) -> str:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 
-from ..termination import exit_status, sigterm_unwinds
+from ..termination import exit_status, stops_unwind
 from . import one_line, repairs
 
 _RULES = """\
@@ -81,7 +81,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     results = []
     try:
-        with sigterm_unwinds():
+        with stops_unwind():
             for r in repairs(args.paths, out=args.out, in_place=args.in_place,
                              dry_run=args.dry_run, force=args.force,
                              progress=False if args.no_progress else None):
