@@ -13,6 +13,7 @@ Outside references:
   to -(R/L + b/J) and multiply to (b R + K^2)/(J L); the DC gain is K/(bR + K^2).
 """
 
+import math
 import warnings
 
 import control
@@ -138,3 +139,27 @@ def test_model_parameters_may_be_0d_arrays_as_everywhere_else():
     assert ml.first_order(np.array(2.0), np.array(0.5)).dcgain() == pytest.approx(2.0)
     assert ml.first_order_response(t, np.ones(t.size), np.array(2.0), 0.5) == pytest.approx(
         ml.first_order_response(t, np.ones(t.size), 2.0, 0.5))
+
+
+def test_the_portable_zoh_matches_closed_forms():
+    # motorlib.portable.zoh (the virtual rig's, in Python floats): e^{Ah} of a Jordan block
+    # is e^{lambda h} [[1, h], [0, 1]]; with B = [0, 1] the input column is its integral
+    from motorlib import portable
+
+    lam, h = -1300.0, 1e-4
+    Phi, Gam = portable.zoh([[lam, 1.0], [0.0, lam]], [[0.0], [1.0]], h)
+    e = math.exp(lam * h)
+    assert [*Phi[0], *Phi[1]] == pytest.approx([e, h * e, 0.0, e], rel=2e-16, abs=0.0)
+    # integral of e^{lam s} s ds and of e^{lam s} ds over [0, h]
+    g1 = (e * (lam * h - 1) + 1) / lam**2
+    g2 = (e - 1) / lam
+    assert [Gam[0][0], Gam[1][0]] == pytest.approx([g1, g2], rel=1e-13, abs=0.0)
+    # the motor, against scipy's expm (statespace.zoh), to rounding
+    from motorlib.statespace import LinearPlant, zoh
+
+    plant = LinearPlant.of_motor(ml.DCMCT)
+    B = np.column_stack([plant.B, plant.Bd])
+    ref_phi, ref_gam = zoh(plant.A, B, h)
+    mine_phi, mine_gam = map(np.array, portable.zoh(plant.A, B, h))
+    assert np.allclose(mine_phi, ref_phi, rtol=1e-13, atol=1e-15)
+    assert np.allclose(mine_gam, ref_gam, rtol=1e-13, atol=1e-15)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import re
 from pathlib import Path
 
@@ -325,3 +326,26 @@ def test_settings_name_weights_that_are_not_a_tuple(weights):
 def test_velocity_test_names_what_it_cannot_record(kwargs, match):
     with pytest.raises(ValueError, match=match):
         ml.velocity_test(**kwargs)
+
+
+def test_the_rigs_coefficients_are_the_same_bits_on_any_machine() -> None:
+    # LabData.mat's velocity differed in its last bits on a machine with other BLAS kernels
+    # (AVX2 rather than AVX-512): scipy's expm multiplies through BLAS. The sub-step
+    # coefficients now come from motorlib.portable, in Python floats; OpenBLAS's kernels for
+    # other CPUs (OPENBLAS_CORETYPE) and numpy without its AVX2 loops give the same bits.
+    import json
+    import subprocess
+    import sys
+
+    code = ("import json; from motorlib import virtual_lab as vl; "
+            "s = vl._SubStep.build(vl.RIG, [vl.Weight(vl.BRASS, vl.SIDE_A)]); "
+            "print(json.dumps([s.full, s.limited, s.stuck]))")
+    here = json.loads(json.dumps([list(x) for x in (lambda s: (s.full, s.limited, s.stuck))(
+        vl._SubStep.build(vl.RIG, [vl.Weight(vl.BRASS, vl.SIDE_A)]))]))
+    root = Path(__file__).resolve().parent.parent
+    for env in ({"OPENBLAS_CORETYPE": "Sandybridge"},
+                {"OPENBLAS_CORETYPE": "Prescott", "NPY_DISABLE_CPU_FEATURES": "X86_V3"}):
+        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             env=os.environ | env | {"PYTHONPATH": str(root)}, timeout=300)
+        assert run.returncode == 0, run.stderr
+        assert json.loads(run.stdout) == here, env

@@ -49,8 +49,9 @@ import numpy as np
 from ..matfile import write_mat_raw_names
 from ..params import DCMCT, G, MotorParams, weight_inertia
 from ..pid import PID, DigitalPID
+from ..portable import zoh
 from ..signals import sine, square
-from ..statespace import LinearPlant, zoh
+from ..statespace import LinearPlant
 from ..validation import number
 
 __all__ = [
@@ -352,7 +353,8 @@ RAW_FILES: dict[str, str] = {
 
 @dataclass(frozen=True)
 class _SubStep:
-    """One rig's sub-step coefficients with one load (Model 1's ZOH), as plain floats."""
+    """One rig's sub-step coefficients with one load (Model 1's ZOH, :mod:`motorlib.portable`:
+    the same bits on every machine), as plain floats."""
 
     full: tuple[float, ...]      # [i, w, th] <- [i, w] and [V, T]: 3 x 4 row-major
     limited: tuple[float, ...]   # [w, th] <- w and torque F, with i held at the limit
@@ -369,18 +371,16 @@ class _SubStep:
         m = rig.motor.with_(J_added=rig.motor.J_added + sum(w.inertia for w in weights))
         h = 1.0 / (rig.control_rate * rig.substeps)
         plant = LinearPlant.of_motor(m)       # states [i, w, th], inputs V and torque
-        ad, bd = zoh(plant.A, np.column_stack([plant.B, plant.Bd]), h)
+        ad, bd = map(np.array, zoh(plant.A, np.column_stack([plant.B, plant.Bd]), h))
         full = np.hstack([ad[:, :2], bd]).ravel()
         # the mechanical part alone (i held): [w, th] driven by the torque
-        ad_m, bd_m = zoh(plant.A[1:, 1:], plant.Bd[1:, None], h)
+        ad_m, bd_m = map(np.array, zoh(plant.A[1:, 1:], plant.Bd[1:, None], h))
         limited = (ad_m[0, 0], bd_m[0, 0], ad_m[1, 0], bd_m[1, 0])
-        decay = math.exp(-m.R * h / m.L)
-        stuck = (decay, -math.expm1(-m.R * h / m.L) / m.R)
+        stuck = (math.exp(-m.R * h / m.L), -math.expm1(-m.R * h / m.L) / m.R)
         s = sum(w.mass * w.radius * math.cos(w.angle) for w in weights)
         c = sum(w.mass * w.radius * math.sin(w.angle) for w in weights)
-        return cls(tuple(float(x) for x in full), tuple(float(x) for x in limited),
-                   stuck, m.K, rig.coulomb, m.I_max, m.V_max,
-                   G * math.hypot(s, c), math.atan2(c, s))
+        return cls(tuple(float(x) for x in full), tuple(float(x) for x in limited), stuck, m.K,
+                   rig.coulomb, m.I_max, m.V_max, G * math.hypot(s, c), math.atan2(c, s))
 
 
 def _simulate(rig: Rig, plant: _SubStep, n_ticks: int,
