@@ -59,10 +59,12 @@ def test_motor_explorer_update(expm_threads):
     assert _calls(expm_threads) == [1]
 
 
-def test_virtual_rig_run(expm_threads):
+def test_virtual_rig_run_calls_no_blas_exponential(expm_threads):
+    # the rig's coefficients come from motorlib.portable (Python floats), so that its
+    # recordings are the same bits on every machine: scipy's expm would bring BLAS back
     settings = ml.ExperimentSettings("short", frequency=10.0, duration=0.2)
     ml.run_experiment(settings, seed=0)
-    assert _calls(expm_threads) == [1]
+    assert expm_threads == []
 
 
 
