@@ -1202,16 +1202,18 @@ def test_ctrl_c_stops_only_the_grade_all_it_reaches(tmp_path, monkeypatch):
     going_on = threading.Thread(target=lambda: other.update(rows=grade.grade_all(
         [tmp_path / "going on"], timeout=GENEROUS, jobs=2, workbook=workbook)))
 
-    def interrupt_once_four_kernels_run():
+    def interrupt_once_four_kernels_ran():
+        seen: set = set()          # ever: a class that is done has removed its folders
         deadline = time.monotonic() + GENEROUS
-        while len(list(temp.glob("*/kernel.pid"))) < 4 and time.monotonic() < deadline:
+        while len(seen) < 4 and time.monotonic() < deadline:
+            seen |= set(temp.glob("*/kernel.pid"))
             time.sleep(0.2)
         os.kill(os.getpid(), signal.SIGINT)
 
     before = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         going_on.start()
-        threading.Thread(target=interrupt_once_four_kernels_run, daemon=True).start()
+        threading.Thread(target=interrupt_once_four_kernels_ran, daemon=True).start()
         with pytest.raises(KeyboardInterrupt):
             grade.grade_all([tmp_path / "stopped"], timeout=GENEROUS, jobs=2, workbook=workbook)
         going_on.join(GENEROUS)
